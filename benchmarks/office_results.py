@@ -11,7 +11,8 @@ one seed): undiscounted return and trap rate by ``evaluate`` (the oracle's gap t
 sampling error), and the mean *discounted* return (γ of the run) over the episode: the objective that DQN
 and the oracle's value iteration optimise. The oracle maximises the discounted return, not the undiscounted
 300-step sum: a learned policy can exceed it on the latter, but not, beyond sampling error, on the former.
-With ``--copy`` each run's ``metrics.json`` and ``reward_curve.png`` are copied there.
+With ``--copy`` each run's ``metrics.json``, ``reward_curve.png`` and ``model.pt`` are copied there. A run
+folder without ``model.pt`` gets its own final evaluation only (``-`` in the same-episode columns).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import torch
 from omegaconf import OmegaConf
+from results_table import command
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ltl.evaluation import Oracle, evaluate
@@ -65,12 +67,14 @@ def compare(recipe, run_dir: Path, episodes: int) -> dict:
     cfg = OmegaConf.create(metrics["config"])
     model, setting, ldgba = recipe.build_world_and_task(cfg)
     steps, gamma = cfg.env.max_steps or setting.max_steps, cfg.loss.gamma or setting.gamma
-    env = recipe.make_env(cfg, model, ldgba, num_envs=episodes, max_steps=steps, seed=cfg.eval.seed)
-    actor = make_q_actor(cfg.network.kind, env, **OmegaConf.to_container(cfg.network[cfg.network.kind]))
-    actor.load_state_dict(torch.load(run_dir / "model.pt", weights_only=False)["actor"])
     with torch_threads(1):
         oracle = Oracle(model, ldgba, gamma=gamma, reward=cfg.env.reward, reward_mode=cfg.env.reward_mode)
     exact = oracle.expected(steps)
+    if not (run_dir / "model.pt").is_file():  # metrics only (e.g. results/office): the run's own evaluation
+        return {"metrics": metrics, "exact": exact, "same": None, "discounted": None}
+    env = recipe.make_env(cfg, model, ldgba, num_envs=episodes, max_steps=steps, seed=cfg.eval.seed)
+    actor = make_q_actor(cfg.network.kind, env, **OmegaConf.to_container(cfg.network[cfg.network.kind]))
+    actor.load_state_dict(torch.load(run_dir / "model.pt", weights_only=False)["actor"])
     policies = {"learned": actor, "oracle": oracle.policy()}
     same = {name: evaluate(env, policy, episodes=episodes, steps=steps, seed=cfg.eval.seed, oracle=oracle)
             for name, policy in policies.items()}  # fmt: skip
@@ -88,13 +92,18 @@ def table(results: dict[str, dict]) -> str:
     for name, r in results.items():
         m, final, same, disc = r["metrics"], r["metrics"]["final"], r["same"], r["discounted"]
         se = final["return_std"] / final["episodes"] ** 0.5
-        command = f"`python recipes/dqn.py --config-name {name}`"
+        if same is None:
+            compared = f"- | {final['trap_rate']:.3f} / {r['exact']['trap_rate']:.3f} (exact) | - | "
+        else:
+            compared = (
+                f"{same['learned']['return_mean']:,.1f} / {same['oracle']['return_mean']:,.1f} | "
+                f"{same['learned']['trap_rate']:.3f} / {same['oracle']['trap_rate']:.3f} | "
+                f"{disc['learned']:,.1f} / {disc['oracle']:,.1f} | "
+            )
         lines.append(
             f"| {ROWS.get(name, name)} | {final['return_mean']:,.1f} ± {se:,.1f} | {final['ratio_to_oracle']:.3f} | "
-            f"{same['learned']['return_mean']:,.1f} / {same['oracle']['return_mean']:,.1f} | "
-            f"{same['learned']['trap_rate']:.3f} / {same['oracle']['trap_rate']:.3f} | "
-            f"{disc['learned']:,.1f} / {disc['oracle']:,.1f} | "
-            f"{m['frames'] / 1e6:.1f} M ({m['episodes']:,}) | {m['train_seconds'] / 60:.0f} min | {command} |"
+            f"{compared}"
+            f"{m['frames'] / 1e6:.1f} M ({m['episodes']:,}) | {m['train_seconds'] / 60:.0f} min | {command(name, m)} |"
         )
     return "\n".join(lines)
 
@@ -109,15 +118,17 @@ def main() -> None:
     torch.set_num_threads(1)
     recipe = _recipe()
     runs = Path(args.runs)
-    names = [n for n in ROWS if (runs / n / f"seed{args.seed}" / "model.pt").is_file()]
+    names = [n for n in ROWS if (runs / n / f"seed{args.seed}" / "metrics.json").is_file()]
     results = {name: compare(recipe, runs / name / f"seed{args.seed}", args.episodes) for name in names}
     print(table(results))
     if args.copy:
         for name in names:
             target = Path(args.copy) / name / f"seed{args.seed}"
             target.mkdir(parents=True, exist_ok=True)
-            for file in ("metrics.json", "reward_curve.png"):
-                shutil.copy(runs / name / f"seed{args.seed}" / file, target / file)
+            for file in ("metrics.json", "reward_curve.png", "model.pt"):  # model.pt: about 40 kB, re-scorable
+                source = runs / name / f"seed{args.seed}" / file
+                if source.is_file() and source.resolve() != (target / file).resolve():
+                    shutil.copy(source, target / file)
 
 
 if __name__ == "__main__":

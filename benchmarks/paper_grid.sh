@@ -4,6 +4,8 @@
 # Then `python benchmarks/results_table.py` prints the table and copies the small artefacts to results/.
 #
 # Usage: bash benchmarks/paper_grid.sh [experiment:seeds ...]    e.g.  task2_static_q:0,1,2 goal_lstm:0
+#        OVERRIDES="collector.total_frames=1_500_000" bash benchmarks/paper_grid.sh ...   (Hydra overrides for
+#        every run; results_table.py shows them in each row's command)
 # Without arguments, the whole grid in priority order. A run whose metrics.json exists is skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +23,6 @@ for entry in "${GRID[@]}"; do
     rm -rf "$run_dir"
     echo "$(date +%T) start $experiment seed $seed"
     python recipes/dqn.py --config-name "$experiment" seed="$seed" run_dir="$run_dir" \
-      logger.backend=csv logger.progress=false checkpoint.interval_frames=null
+      logger.backend=csv logger.progress=false checkpoint.interval_frames=null ${OVERRIDES:-}
   done
 done

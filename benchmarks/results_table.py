@@ -20,8 +20,11 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from hydra import compose, initialize_config_dir
 
 from torchrl_ltl.evaluation.plots import plot_reward_curves
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 #: Row order and what the row is, as in the paper's tables.
 ROWS = {
@@ -56,11 +59,20 @@ def load(runs: Path) -> dict[str, list[dict]]:
     return out
 
 
+def command(name: str, metrics: dict) -> str:
+    """The run's command: the experiment config plus the overrides of collector.total_frames it ran with."""
+    with initialize_config_dir(str(CONFIG_DIR), version_base=None):
+        default = compose(config_name=name).collector.total_frames
+    ran = metrics["config"]["collector"]["total_frames"]
+    override = "" if ran == default else f" collector.total_frames={ran:_}"
+    return f"`python recipes/dqn.py --config-name {name} seed=<k>{override}`"
+
+
 def table(runs: dict[str, list[dict]]) -> str:
     lines = [
         "| run | ours: greedy reward / episode | ratio to oracle | ours: training curve, paper's way | paper | "
-        "oracle | seeds | wall time / run | command |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "oracle | seeds | frames | wall time / run | command |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in [*ROWS, *sorted(set(runs) - set(ROWS))]:
         if name not in runs:
@@ -73,11 +85,11 @@ def table(runs: dict[str, list[dict]]) -> str:
         episodes = int(np.mean([m["episodes"] for m in metrics]))
         paper = metrics[0]["paper_result"]
         seeds = ",".join(str(m["seed"]) for m in metrics)
-        command = f"`python recipes/dqn.py --config-name {name} seed=<k>`"
         lines.append(
             f"| {ROWS.get(name, name)} | {_mean_sd(final)} | {_mean_sd(ratio, '{:.3f}')} | "
             f"{_mean_sd(curve)} ({episodes:,} episodes) | {'-' if paper is None else f'{paper:,.0f}'} | "
-            f"{metrics[0]['oracle_return']:,.0f} | {seeds} | {_mean_sd(seconds)} s | {command} |"
+            f"{metrics[0]['oracle_return']:,.0f} | {seeds} | {metrics[0]['frames'] / 1e6:.1f} M | "
+            f"{_mean_sd(seconds)} s | {command(name, metrics[0])} |"
         )
     return "\n".join(lines)
 
@@ -88,6 +100,8 @@ def copy(runs_dir: Path, runs: dict[str, list[dict]], dest: Path) -> None:
             target = dest / name / f"seed{m['seed']}"
             target.mkdir(parents=True, exist_ok=True)
             source = runs_dir / name / f"seed{m['seed']}"
+            if source.resolve() == target.resolve():  # --runs results/dqn --copy results/dqn: only the figure
+                continue
             shutil.copy(source / "metrics.json", target / "metrics.json")
             if m["seed"] == min(x["seed"] for x in metrics):
                 for figure in ("reward_curve.png", "path.png"):
@@ -96,15 +110,22 @@ def copy(runs_dir: Path, runs: dict[str, list[dict]], dest: Path) -> None:
     goal_runs = [n for n in ("goal_lstm", "goal_cnn", "goal_mlp") if n in runs]
     if goal_runs:
         label = {n: ROWS[n].split(", ")[1] for n in goal_runs}  # "LSTM", "CNN", "MLP (paper: DNN)"
+        seeds = {n: len(runs[n]) for n in goal_runs}
         figure = plot_reward_curves(
-            {label[n]: runs[n][0]["episode_returns"] for n in goal_runs},
+            {f"{label[n]} ({seeds[n]} seeds)": _seed_mean(runs[n]) for n in goal_runs},
             oracle=runs[goal_runs[0]][0]["oracle_return"],
-            paper={label[n]: runs[n][0]["paper_result"] for n in goal_runs},
+            paper={f"{label[n]} ({seeds[n]} seeds)": runs[n][0]["paper_result"] for n in goal_runs},
             block=10,
             sma=10,  # 1,000 episodes are 100 points: SMA-50 would hide the first half
-            title="go-to-goal, seed 0: 10-episode averages (faint), SMA-10 (solid)",
+            title="go-to-goal, mean over seeds: 10-episode averages (faint), SMA-10 (solid)",
         )
         figure.savefig(dest / "goal_comparison.png", dpi=120)
+
+
+def _seed_mean(metrics: list[dict]) -> list[float]:
+    """Episode-wise mean of the seeds' training returns (over the episodes every seed has)."""
+    length = min(len(m["episode_returns"]) for m in metrics)
+    return np.mean([m["episode_returns"][:length] for m in metrics], axis=0).tolist()
 
 
 def main() -> None:
