@@ -6,10 +6,11 @@ Usage:
 Reads ``<runs>/<experiment>/seed<k>/metrics.json`` (written by ``recipes/dqn.py``) and prints one row per
 experiment: our final greedy mean accumulated reward per episode (mean ± sd over seeds, ``final``
 evaluation: 256 fixed-seed episodes of the paper's length), its ratio to the oracle, the same training
-curve number the paper reports (mean of the last 100 points of 10-episode averages of the ε-greedy
-training episodes), the paper's number, the oracle's and the wall time of a run. With ``--copy`` the
-metrics of every seed, seed 0's figures, and a go-to-goal comparison figure (the three networks' training
-curves on one axes) are written there.
+curve number the paper reports (mean of the last 100 points of its curves of the ε-greedy training
+episodes: single episodes for go-to-goal, 10-episode averages for the tasks), the paper's number, the
+oracle's, the frames and wall time of a run, and its command. With ``--copy`` the metrics of every seed,
+the lowest seed's figures, and a go-to-goal comparison figure (the three networks' training curves, averaged
+over seeds, on one axes) are written there. Office runs are left to ``benchmarks/office_results.py``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from torchrl_ltl.evaluation.plots import plot_reward_curves
+from torchrl_ltl.evaluation.plots import paper_score, plot_reward_curves
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
@@ -53,10 +54,20 @@ def _mean_sd(values: list[float], fmt: str = "{:,.0f}") -> str:
 def load(runs: Path) -> dict[str, list[dict]]:
     out: dict[str, list[dict]] = {}
     for path in sorted(runs.glob("*/seed*/metrics.json")):
+        if path.parent.parent.name.startswith("office_"):  # benchmarks/office_results.py reports those
+            continue
         out.setdefault(path.parent.parent.name, []).append(json.loads(path.read_text()))
     for metrics in out.values():
         metrics.sort(key=lambda m: m["seed"])
     return out
+
+
+def paper_curve_score(metrics: dict) -> float:
+    """The paper's statistic of a run's training returns, as ``recipes/dqn.py`` computes it now: the mean of
+    the last 100 points, single episodes for go-to-goal (the paper's go-to-goal curves), 10-episode means for
+    the tasks (recomputed here because runs made before that rule stored 10-episode means for go-to-goal too).
+    """
+    return paper_score(metrics["episode_returns"], block=1 if metrics["config"]["env"]["world"] == "goal" else 10)
 
 
 def command(name: str, metrics: dict) -> str:
@@ -80,7 +91,7 @@ def table(runs: dict[str, list[dict]]) -> str:
         metrics = runs[name]
         final = [m["final"]["return_mean"] for m in metrics]
         ratio = [m["final"]["ratio_to_oracle"] for m in metrics]
-        curve = [m["train_paper_score"] for m in metrics if m["train_paper_score"] is not None]
+        curve = [paper_curve_score(m) for m in metrics]
         seconds = [m["train_seconds"] for m in metrics]
         episodes = int(np.mean([m["episodes"] for m in metrics]))
         paper = metrics[0]["paper_result"]
@@ -110,14 +121,14 @@ def copy(runs_dir: Path, runs: dict[str, list[dict]], dest: Path) -> None:
     goal_runs = [n for n in ("goal_lstm", "goal_cnn", "goal_mlp") if n in runs]
     if goal_runs:
         label = {n: ROWS[n].split(", ")[1] for n in goal_runs}  # "LSTM", "CNN", "MLP (paper: DNN)"
-        seeds = {n: len(runs[n]) for n in goal_runs}
+        seeds = sorted({len(runs[n]) for n in goal_runs})
         figure = plot_reward_curves(
-            {f"{label[n]} ({seeds[n]} seeds)": _seed_mean(runs[n]) for n in goal_runs},
+            {label[n]: _seed_mean(runs[n]) for n in goal_runs},
             oracle=runs[goal_runs[0]][0]["oracle_return"],
-            paper={f"{label[n]} ({seeds[n]} seeds)": runs[n][0]["paper_result"] for n in goal_runs},
+            paper={label[n]: runs[n][0]["paper_result"] for n in goal_runs},
             block=10,
             sma=10,  # 1,000 episodes are 100 points: SMA-50 would hide the first half
-            title="go-to-goal, mean over seeds: 10-episode averages (faint), SMA-10 (solid)",
+            title=f"go-to-goal, mean of {'/'.join(map(str, seeds))} seeds: 10-episode means, SMA-10",
         )
         figure.savefig(dest / "goal_comparison.png", dpi=120)
 
