@@ -18,7 +18,6 @@ folder without ``model.pt`` gets its own final evaluation only (``-`` in the sam
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -26,6 +25,7 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 from results_table import command
+from time_to_quality import load_recipe
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ltl.evaluation import Oracle, evaluate
@@ -38,15 +38,6 @@ ROWS = {
     "office_task2_4dir": "Task 2, four directions",
     "office_task2_1dir": "Task 2, one direction",
 }
-RECIPE = Path(__file__).resolve().parents[1] / "recipes" / "dqn.py"
-
-
-def _recipe():
-    """``recipes/dqn.py`` as a module: its world and env builders are the ones the runs trained with."""
-    spec = importlib.util.spec_from_file_location("recipes_dqn", RECIPE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def discounted_return(env, policy, *, steps: int, gamma: float, seed: int) -> float:
@@ -116,7 +107,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="which seed folder of each run")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    recipe = _recipe()
+    recipe = load_recipe()  # recipes/dqn.py: its world and env builders are the ones the runs trained with
     runs = Path(args.runs)
     names = [n for n in ROWS if (runs / n / f"seed{args.seed}" / "metrics.json").is_file()]
     results = {name: compare(recipe, runs / name / f"seed{args.seed}", args.episodes) for name in names}

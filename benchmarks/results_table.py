@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from hydra import compose, initialize_config_dir
 
+from torchrl_ltl.envs import PAPER_GRIDWORLDS
 from torchrl_ltl.evaluation.plots import paper_score, plot_reward_curves
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
@@ -63,11 +64,11 @@ def load(runs: Path) -> dict[str, list[dict]]:
 
 
 def paper_curve_score(metrics: dict) -> float:
-    """The paper's statistic of a run's training returns, as ``recipes/dqn.py`` computes it now: the mean of
-    the last 100 points, single episodes for go-to-goal (the paper's go-to-goal curves), 10-episode means for
-    the tasks (recomputed here because runs made before that rule stored 10-episode means for go-to-goal too).
+    """The paper's statistic of a run's training returns, as ``recipes/dqn.py`` computes it now (recomputed
+    because go-to-goal runs made before ``PaperSetting.curve_block`` stored 10-episode means).
     """
-    return paper_score(metrics["episode_returns"], block=1 if metrics["config"]["env"]["world"] == "goal" else 10)
+    block = PAPER_GRIDWORLDS[metrics["config"]["env"]["world"]].curve_block
+    return paper_score(metrics["episode_returns"], block=block)
 
 
 def command(name: str, metrics: dict) -> str:

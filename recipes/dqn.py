@@ -471,8 +471,7 @@ def train(cfg: DictConfig) -> dict:
         "stopped_early": stopped_early,
         "final": final,
         "evaluations": evaluations,
-        # The paper's go-to-goal curves plot single episodes, its task curves 10-episode means.
-        "train_paper_score": _finite_or_none(paper_score(episode_returns, block=1 if cfg.env.world == "goal" else 10)),
+        "train_paper_score": _finite_or_none(paper_score(episode_returns, block=setting.curve_block)),
         "episode_returns": [round(r, 2) for r in episode_returns],
     }
     if cfg.outputs.figures:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import copy
-import importlib.util
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -16,12 +16,9 @@ RESULTS = BENCHMARKS.parent / "results" / "dqn"
 
 @pytest.fixture(scope="module")
 def results_table():
-    sys.path.insert(0, str(BENCHMARKS))
+    sys.path.insert(0, str(BENCHMARKS))  # the script's folder, as when it is run
     try:
-        spec = importlib.util.spec_from_file_location("results_table", BENCHMARKS / "results_table.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        yield module
+        yield importlib.import_module("results_table")
     finally:
         sys.path.remove(str(BENCHMARKS))
 

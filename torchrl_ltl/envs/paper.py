@@ -62,6 +62,8 @@ class PaperSetting:
         start: the training start distribution, as :class:`GridWorld`'s ``start``.
         eval_start: the cell the paper's verification runs start from, if stated.
         dynamic: the dynamic-event model of this world (``None`` for static events).
+        curve_block: episodes per point of the paper's training curves (``paper_score``'s ``block``): single
+            episodes for go-to-goal, 10-episode means for the tasks.
         notes: what a reader comparing with the paper should know.
     """
 
@@ -76,6 +78,7 @@ class PaperSetting:
     start: str = "free"
     eval_start: tuple[int, int] | None = None
     dynamic: str | None = None
+    curve_block: int = 10
     notes: str = field(default="", compare=False)
 
 
@@ -92,6 +95,7 @@ PAPER_GRIDWORLDS: Mapping[str, PaperSetting] = MappingProxyType(
             max_steps=500,
             episodes=1_000,
             start="a",
+            curve_block=1,
             notes="The paper rewards every step spent in b; GF b with reward 10 per accepting transition is that.",
         ),
         "task": PaperSetting(
