@@ -27,9 +27,8 @@ import torch
 from tqdm import tqdm
 
 from torchrl_ltl.automata import authors_automaton, product_tables
-from torchrl_ltl.envs import PLPOMDPEnv, paper_gridworld
+from torchrl_ltl.envs import PLPOMDPEnv, make_product_env, paper_gridworld
 from torchrl_ltl.envs._sampling import CategoricalTable, WorldSampler
-from torchrl_ltl.transforms import make_product_env
 
 WINDOW, HISTORY = 5, 3
 

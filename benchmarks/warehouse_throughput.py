@@ -23,9 +23,8 @@ import torch
 from env_throughput import rates
 from tqdm import tqdm
 
-from torchrl_ltl.envs import WarehouseEnv
+from torchrl_ltl.envs import WarehouseEnv, make_warehouse_env
 from torchrl_ltl.modules import AgentwisePolicy, make_agent_q_actors
-from torchrl_ltl.transforms import make_warehouse_env
 
 
 def stepper(env, action: torch.Tensor | None, policy=None) -> Callable[[], None]:

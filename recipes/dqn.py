@@ -43,6 +43,7 @@ from torchrl_ltl.envs import (
     OBSERVATION_SETTINGS,
     OFFICE_TASKS,
     PAPER_GRIDWORLDS,
+    make_product_env,
     office_model,
     paper_gridworld,
 )
@@ -67,7 +68,7 @@ from torchrl_ltl.training import (
     save_checkpoint,
     torch_threads,
 )
-from torchrl_ltl.transforms import EPSILON_MODES, make_product_env
+from torchrl_ltl.transforms import EPSILON_MODES
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")

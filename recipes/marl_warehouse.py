@@ -43,7 +43,7 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 from tqdm import tqdm
 
 from torchrl_ltl.automata import LDGBA, REWARD_MODES
-from torchrl_ltl.envs import Warehouse, warehouse_automaton
+from torchrl_ltl.envs import Warehouse, make_warehouse_env, warehouse_automaton
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import JointOracle, evaluate_agents
 from torchrl_ltl.evaluation.plots import plot_reward_curves
@@ -68,7 +68,6 @@ from torchrl_ltl.training import (
     seed_everything,
     torch_threads,
 )
-from torchrl_ltl.transforms import make_warehouse_env
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
-from torchrl_ltl.envs import GYM_IDS, PLPOMDP, PLPOMDPGymEnv, paper_gridworld, register_gym_envs
+from torchrl_ltl.envs import GYM_IDS, OFFICE_GYM_IDS, PLPOMDP, PLPOMDPGymEnv, paper_gridworld, register_gym_envs
 from torchrl_ltl.errors import ConfigError
 
 
@@ -89,3 +92,17 @@ def test_max_steps_render_and_errors():
     with pytest.raises(ConfigError, match="model must be a PLPOMDP"):
         PLPOMDPGymEnv("task")
     assert PLPOMDPGymEnv(model).render() is None
+
+
+def test_ids_resolve_in_a_fresh_interpreter_without_an_import():
+    # gymnasium's "module:id" form imports the package itself: no `import torchrl_ltl` before `gymnasium.make`.
+    ids = sorted(GYM_IDS) + sorted(OFFICE_GYM_IDS)
+    script = (
+        "import sys, gymnasium\n"
+        "assert 'torchrl_ltl' not in sys.modules\n"
+        f"for env_id in {ids!r}:\n"
+        "    observation, info = gymnasium.make('torchrl_ltl:' + env_id).reset(seed=0)\n"
+        "    print(env_id, observation.shape[0], info['label_names'] is not None)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert [line.split()[0] for line in out.splitlines()] == ids

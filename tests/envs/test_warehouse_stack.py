@@ -9,11 +9,12 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import check_env_specs, step_mdp
 
-from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.envs import Warehouse, warehouse_automaton
+from torchrl_ltl.automata import LDGBA, REWARD_MODES, product_tables
+from torchrl_ltl.defaults import DEFAULT_REWARD_MODE
+from torchrl_ltl.envs import WAREHOUSE_MAX_STEPS, Warehouse, make_warehouse_env, warehouse_automaton
 from torchrl_ltl.errors import ConfigError, UnknownPropositionError
 from torchrl_ltl.evaluation import JointOracle
-from torchrl_ltl.transforms import PAD_ID, make_warehouse_env
+from torchrl_ltl.transforms import PAD_ID
 
 A = "agents"
 UP, DOWN, RIGHT, LEFT, STAY = range(5)
@@ -59,7 +60,11 @@ def test_keys_specs_and_the_paper_defaults():
     env = make_warehouse_env(3, seed=0)
     check_env_specs(env)
     product = env.transform[0]
-    assert product.reward_mode == "redesign" and product.ldgba.num_states == 2 and env.base_env.max_steps == 300
+    assert product.reward_mode == DEFAULT_REWARD_MODE and product.ldgba.num_states == 2
+    assert env.base_env.max_steps == WAREHOUSE_MAX_STEPS == 300
+    # On the paper's two-state automaton every reward mode pays the same transitions (pick-up, delivery).
+    rewards = [product_tables(product.ldgba, reward_mode=mode).reward for mode in REWARD_MODES]
+    assert all(torch.equal(r, rewards[0]) for r in rewards) and rewards[0].tolist() == [[0, 10, 0, 10], [0, 0, 10, 10]]
     td = env.reset()
     shapes = {
         "observation_window": (3, 2, 5, 16),
@@ -265,7 +270,7 @@ def test_the_frontier_oracle_reads_the_visited_sets_of_the_stack():
     [
         ({"task": 42}, ConfigError, "task must be None .* got int"),
         ({"task": "GF c"}, UnknownPropositionError, "c"),
-        ({"task": "GF(a & F b)"}, ConfigError, "reward_mode='redesign' never pays on this automaton"),
+        ({"task": "GF(a & F b)", "reward_mode": "redesign"}, ConfigError, "reward_mode='redesign' never pays"),
         ({"reward_mode": "dense"}, ConfigError, "reward_mode='dense'"),
         ({"obs_window": 0}, ConfigError, "ObservationWindow: size must be an integer >= 1"),
         ({"history_size": 0}, ConfigError, "AutomatonHistory: size must be an integer >= 1"),

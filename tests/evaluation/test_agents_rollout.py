@@ -10,14 +10,13 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-import torchrl_ltl.envs._warehouse_env as warehouse_env_module
+import torchrl_ltl.envs.warehouse_env as warehouse_env_module
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.envs import Warehouse, WarehouseEnv
+from torchrl_ltl.envs import Warehouse, WarehouseEnv, make_warehouse_env
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import JointOracle, evaluate_agents
 from torchrl_ltl.evaluation.warehouse_paths import AgentPaths, plot_agent_paths, record_agent_paths
 from torchrl_ltl.training import torch_threads
-from torchrl_ltl.transforms import make_warehouse_env
 
 UP, DOWN, RIGHT, LEFT, STAY = range(5)
 

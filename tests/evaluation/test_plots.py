@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.envs import paper_gridworld
+from torchrl_ltl.envs import make_product_env, paper_gridworld
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import Oracle
 from torchrl_ltl.evaluation.plots import (
@@ -19,7 +19,6 @@ from torchrl_ltl.evaluation.plots import (
     plot_reward_curves,
     record_path,
 )
-from torchrl_ltl.transforms import make_product_env
 
 
 def test_paper_curve_and_score():

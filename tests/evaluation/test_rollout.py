@@ -8,10 +8,9 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from torchrl_ltl.automata import LDGBA, authors_automaton
-from torchrl_ltl.envs import Cell, GridWorld, PLPOMDPEnv, paper_gridworld
+from torchrl_ltl.envs import Cell, GridWorld, PLPOMDPEnv, make_product_env, paper_gridworld
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import Oracle, evaluate
-from torchrl_ltl.transforms import make_product_env
 
 
 def fg_a_or_gf_a_gf_b() -> LDGBA:

@@ -14,7 +14,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import DQNLoss, HardUpdate
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.envs import WarehouseEnv, paper_gridworld, warehouse_automaton
+from torchrl_ltl.envs import WarehouseEnv, make_product_env, make_warehouse_env, paper_gridworld, warehouse_automaton
 from torchrl_ltl.errors import ConfigError, ShapeError
 from torchrl_ltl.modules import (
     AgentwisePolicy,
@@ -24,13 +24,7 @@ from torchrl_ltl.modules import (
     make_agent_q_actors,
     make_egreedy_module,
 )
-from torchrl_ltl.transforms import (
-    AutomatonHistory,
-    LDGBAProduct,
-    ObservationWindow,
-    make_product_env,
-    make_warehouse_env,
-)
+from torchrl_ltl.transforms import AutomatonHistory, LDGBAProduct, ObservationWindow
 
 A = "agents"
 

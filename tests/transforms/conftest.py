@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import pytest
 import torch
-from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
 
 from torchrl_ltl.automata import LDGBA, authors_automaton
 from torchrl_ltl.envs import PLPOMDP, PLPOMDPEnv
@@ -44,24 +42,6 @@ def label_world(aps=("a", "b"), initial: int = 0) -> PLPOMDP:
     return PLPOMDP(transitions, torch.eye(n), labels, start, aps=aps)
 
 
-class MaskedRandomPolicy(TensorDictModuleBase):
-    """Uniform over the allowed actions of each row (reads ``action_mask``)."""
-
-    in_keys = ["action_mask"]
-    out_keys = ["action"]
-
-    def __init__(self, seed: int = 0) -> None:
-        super().__init__()
-        self.generator = torch.Generator().manual_seed(seed)
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        mask = tensordict.get("action_mask")
-        flat = mask.reshape(-1, mask.shape[-1]).float()
-        action = torch.multinomial(flat, 1, generator=self.generator).reshape(mask.shape[:-1])
-        tensordict.set("action", action)
-        return tensordict
-
-
 @pytest.fixture
 def automata():
     """Factories of the hand-built automata, by name."""
@@ -77,11 +57,6 @@ def automata():
 @pytest.fixture
 def make_label_world():
     return label_world
-
-
-@pytest.fixture
-def masked_random_policy():
-    return MaskedRandomPolicy
 
 
 @pytest.fixture

@@ -225,8 +225,7 @@ class TestBadInput:
 def test_frontier_progress_enters_the_q_history():
     # Spot's GF(a & F b) & G !c: one state with two sets, so q alone never changes; the history records
     # q * 4 + visited, which tells the agent whether a or b is due.
-    from torchrl_ltl.envs import paper_gridworld
-    from torchrl_ltl.transforms import make_product_env
+    from torchrl_ltl.envs import make_product_env, paper_gridworld
 
     env = make_product_env(paper_gridworld("task"), "GF(a & F b) & G !c", num_envs=64, max_steps=600, seed=0)
     history = env.transform[-1]

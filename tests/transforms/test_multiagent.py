@@ -12,16 +12,9 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs import Compose, ParallelEnv, SerialEnv, TransformedEnv
 from torchrl.envs.utils import check_env_specs, step_mdp
 
-from torchrl_ltl.envs import WarehouseEnv, warehouse_automaton
+from torchrl_ltl.envs import WarehouseEnv, make_warehouse_env, warehouse_automaton
 from torchrl_ltl.errors import ConfigError
-from torchrl_ltl.transforms import (
-    PAD_ID,
-    AutomatonHistory,
-    LDGBAProduct,
-    ObservationWindow,
-    PartnerMessage,
-    make_warehouse_env,
-)
+from torchrl_ltl.transforms import PAD_ID, AutomatonHistory, LDGBAProduct, ObservationWindow, PartnerMessage
 
 A = "agents"
 PRODUCT_KEYS = ("label", "action", "q", "visited", "action_mask", "accepting", "epsilon_step", "hold", "reward")

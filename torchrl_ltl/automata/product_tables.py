@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
 from .ldgba import LDGBA
 
@@ -60,7 +61,9 @@ class ProductTables:
         return z % self.num_visited
 
 
-def product_tables(ldgba: LDGBA, *, reward: float = 10.0, reward_mode: str = "frontier") -> ProductTables:
+def product_tables(
+    ldgba: LDGBA, *, reward: float = DEFAULT_REWARD, reward_mode: str = DEFAULT_REWARD_MODE
+) -> ProductTables:
     """Build the tables of :class:`ProductTables` for an automaton and a reward mode.
 
     Args:

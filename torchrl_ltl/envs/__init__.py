@@ -1,10 +1,9 @@
-"""Worlds: the PL-POMDP model, its batched TorchRL environment, grid worlds, the paper's maps, office, warehouse."""
+"""Worlds: the PL-POMDP model, its batched TorchRL environment, grid worlds, the paper's maps, office, warehouse,
+and the product envs (world × task automaton × the agent's memories) built in one call."""
 
 from __future__ import annotations
 
 from ._office_layout import OBSERVATION_SETTINGS, OFFICE_APS, OFFICE_LAYOUT, OfficeLayout
-from ._warehouse_env import WarehouseEnv
-from .env import PLPOMDPEnv
 from .gridworld import ACTIONS, DEFAULT_LEGEND, DYNAMIC_MODELS, MOVES, Cell, GridWorld, dynamic_events
 from .gym_adapter import GYM_IDS, PLPOMDPGymEnv, make_paper_gym_env, register_gym_envs
 from .office import (
@@ -18,17 +17,21 @@ from .office import (
 )
 from .paper import GOAL_MAP, PAPER_GRIDWORLDS, TASK_MAP, PaperSetting, paper_gridworld, paper_setting
 from .plpomdp import PLPOMDP, PROBABILITY_TOLERANCE
+from .plpomdp_env import PLPOMDPEnv
+from .product_env import HISTORY_KINDS, make_product_env, make_warehouse_env
 from .warehouse import (
     BOX_STATUSES,
     WAREHOUSE_ACTIONS,
     WAREHOUSE_LEGEND,
     WAREHOUSE_MAP,
+    WAREHOUSE_MAX_STEPS,
     WAREHOUSE_TASK,
     Warehouse,
     box_step,
     resolve_moves,
     warehouse_automaton,
 )
+from .warehouse_env import WarehouseEnv
 
 __all__ = [
     "ACTIONS",
@@ -39,6 +42,7 @@ __all__ = [
     "GOAL_MAP",
     "GYM_IDS",
     "GridWorld",
+    "HISTORY_KINDS",
     "MOVES",
     "OBSERVATION_SETTINGS",
     "OFFICE_APS",
@@ -58,6 +62,7 @@ __all__ = [
     "WAREHOUSE_ACTIONS",
     "WAREHOUSE_LEGEND",
     "WAREHOUSE_MAP",
+    "WAREHOUSE_MAX_STEPS",
     "WAREHOUSE_TASK",
     "Warehouse",
     "WarehouseEnv",
@@ -65,6 +70,8 @@ __all__ = [
     "dynamic_events",
     "make_office_gym_env",
     "make_paper_gym_env",
+    "make_product_env",
+    "make_warehouse_env",
     "office_model",
     "office_setting",
     "paper_gridworld",

@@ -45,8 +45,7 @@ class PLPOMDPGymEnv(gymnasium.Env):
 
     Examples:
         >>> import gymnasium
-        >>> import torchrl_ltl.envs  # registers the ids
-        >>> env = gymnasium.make("torchrl_ltl/GridTask-v0")
+        >>> env = gymnasium.make("torchrl_ltl:torchrl_ltl/GridTask-v0")  # "module:id": no import needed
         >>> observation, info = env.reset(seed=0)
         >>> observation.shape, sorted(info)
         ((20,), ['label', 'label_names', 'observation_index', 'state'])

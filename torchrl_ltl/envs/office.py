@@ -95,7 +95,6 @@ def office_setting(setting: str = FOUR_DIRECTION, task: str = "task1") -> Office
         gamma=0.99,
         max_steps=300,
         episodes=10_000,
-        reward=10.0,
         start=OFFICE_STARTS[task],
         observation_setting=setting,
         task=task,
@@ -199,8 +198,7 @@ def make_office_gym_env(
 
     Examples:
         >>> import gymnasium
-        >>> import torchrl_ltl.envs  # registers the ids
-        >>> env = gymnasium.make("torchrl_ltl/Office1Dir-v0")
+        >>> env = gymnasium.make("torchrl_ltl:torchrl_ltl/Office1Dir-v0")  # "module:id": no import needed
         >>> observation, info = env.reset(seed=0)
         >>> observation.shape, info["state"], info["label_names"], env.spec.max_episode_steps
         ((7,), 4, ('b',), 300)

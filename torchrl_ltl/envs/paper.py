@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
+from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
 from .gridworld import DYNAMIC_MODELS, Cell, GridWorld, dynamic_events
 from .plpomdp import PLPOMDP
@@ -73,8 +74,8 @@ class PaperSetting:
     gamma: float
     max_steps: int
     episodes: int
-    reward: float = 10.0
-    reward_mode: str = "frontier"
+    reward: float = DEFAULT_REWARD
+    reward_mode: str = DEFAULT_REWARD_MODE
     start: str = "free"
     eval_start: tuple[int, int] | None = None
     dynamic: str | None = None

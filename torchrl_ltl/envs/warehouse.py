@@ -39,6 +39,7 @@ __all__ = [
     "WAREHOUSE_ACTIONS",
     "WAREHOUSE_LEGEND",
     "WAREHOUSE_MAP",
+    "WAREHOUSE_MAX_STEPS",
     "WAREHOUSE_TASK",
     "Warehouse",
     "box_step",
@@ -74,6 +75,8 @@ WAREHOUSE_LEGEND = MappingProxyType(
 
 #: The team task each agent carries out (the paper's φ = □◇(a ∧ ◇b)).
 WAREHOUSE_TASK = "GF(a & F b)"
+#: The paper's episode length in the warehouse (joint steps).
+WAREHOUSE_MAX_STEPS = 300
 
 
 class Warehouse:

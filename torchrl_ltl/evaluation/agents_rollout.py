@@ -38,7 +38,7 @@ def evaluate_agents(
     """Greedy rollouts of a joint ``policy`` on the multi-agent warehouse stack, scored per agent.
 
     ``env`` is a ``TransformedEnv`` over a multi-agent world with one :class:`LDGBAProduct` on the agent
-    group (:func:`~torchrl_ltl.transforms.make_warehouse_env`'s); ``policy`` writes every agent's action
+    group (:func:`~torchrl_ltl.envs.make_warehouse_env`'s); ``policy`` writes every agent's action
     (an :class:`~torchrl_ltl.modules.AgentwisePolicy`, or :meth:`JointOracle.policy`). It runs inside
     ``set_exploration_type(ExplorationType.DETERMINISTIC)`` and ``torch.no_grad()``; the env is seeded
     with ``seed`` and torch's global generator is forked and seeded too, so every policy meets the same
@@ -79,7 +79,7 @@ def evaluate_agents(
     Examples:
         >>> from torchrl_ltl.evaluation import JointOracle
         >>> from torchrl_ltl.envs import Warehouse
-        >>> from torchrl_ltl.transforms import make_warehouse_env
+        >>> from torchrl_ltl.envs import make_warehouse_env
         >>> world = Warehouse("a . b\\n0 . 1")
         >>> oracle = JointOracle(world)
         >>> env = make_warehouse_env(200, world=world, seed=0)

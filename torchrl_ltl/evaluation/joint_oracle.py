@@ -10,6 +10,7 @@ from tensordict.nn import TensorDictModuleBase
 from tqdm import tqdm
 
 from ..automata import LDGBA, LabelProjection, product_tables
+from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..envs import Warehouse, WarehouseEnv, warehouse_automaton
 from ..envs._warehouse_rules import BOX_STATUSES, box_step, stay_if_occupied
 from ..errors import ConfigError
@@ -30,9 +31,9 @@ class JointOracle:
     :class:`~torchrl_ltl.automata.ProductTables`). A joint action is one action per agent (5 × 5). One step
     is the env's: each agent's noisy move, :func:`~torchrl_ltl.envs.resolve_moves`, then
     :func:`~torchrl_ltl.envs.box_step` gives both labels, and each agent's automaton reads its own
-    label. The team reward is the sum of the two automaton rewards of ``reward_mode`` (default: the
-    paper's reward redesign); the episode ends when either automaton enters its rejecting sink and
-    ``terminate_on_sink``.
+    label. The team reward is the sum of the two automaton rewards of ``reward_mode`` (on the paper's
+    two-state automaton every mode pays the same: each pick-up and each delivery); the episode ends when
+    either automaton enters its rejecting sink and ``terminate_on_sink``.
 
     States are indexed as ``(pair, column)``: :attr:`pairs` lists the cell pairs, :attr:`columns` the
     ``(box0, box1, z0, z1)`` combinations reachable from reset (a closure over every pair, so values are
@@ -71,9 +72,9 @@ class JointOracle:
         world: Warehouse | None = None,
         ldgba: LDGBA | None = None,
         *,
-        gamma: float = 0.99,
-        reward: float = 10.0,
-        reward_mode: str = "redesign",
+        gamma: float = DEFAULT_GAMMA,
+        reward: float = DEFAULT_REWARD,
+        reward_mode: str = DEFAULT_REWARD_MODE,
         terminate_on_sink: bool = True,
         tol: float = 1e-6,
         max_iter: int = 100_000,

@@ -7,6 +7,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from ..automata import LDGBA, LabelProjection, product_tables
+from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
 
 __all__ = ["Oracle", "OraclePolicy"]
@@ -59,9 +60,9 @@ class Oracle:
         model,
         ldgba: LDGBA,
         *,
-        gamma: float = 0.99,
-        reward: float = 10.0,
-        reward_mode: str = "frontier",
+        gamma: float = DEFAULT_GAMMA,
+        reward: float = DEFAULT_REWARD,
+        reward_mode: str = DEFAULT_REWARD_MODE,
         terminate_on_sink: bool = True,
         tol: float = 1e-6,
         max_iter: int = 1_000_000,

@@ -148,7 +148,7 @@ def record_path(env: EnvBase, policy: TensorDictModuleBase, *, steps: int, seed:
         >>> from torchrl_ltl.automata import LDGBA
         >>> from torchrl_ltl.envs import paper_gridworld
         >>> from torchrl_ltl.evaluation import Oracle
-        >>> from torchrl_ltl.transforms import make_product_env
+        >>> from torchrl_ltl.envs import make_product_env
         >>> model, gf_b = paper_gridworld("goal"), LDGBA(["a", "b"], [[0] * 4], [[0, 0, 1, 1]])
         >>> env = make_product_env(model, gf_b, num_envs=1, seed=0)
         >>> path = record_path(env, Oracle(model, gf_b, gamma=0.98).policy(), steps=30)

@@ -68,7 +68,7 @@ def evaluate(
 
     Args:
         env: a product env (a ``TransformedEnv`` holding one :class:`~torchrl_ltl.transforms.LDGBAProduct`,
-            e.g. from :func:`~torchrl_ltl.transforms.make_product_env`); a fresh one, not the collector's.
+            e.g. from :func:`~torchrl_ltl.envs.make_product_env`); a fresh one, not the collector's.
         policy: any TensorDict module writing ``"action"``.
         episodes: number of episodes to score.
         steps: world moves per episode.
@@ -84,7 +84,7 @@ def evaluate(
         >>> from torchrl_ltl.automata import LDGBA
         >>> from torchrl_ltl.envs import paper_gridworld
         >>> from torchrl_ltl.evaluation import Oracle
-        >>> from torchrl_ltl.transforms import make_product_env
+        >>> from torchrl_ltl.envs import make_product_env
         >>> model, gf_b = paper_gridworld("goal"), LDGBA(["a", "b"], [[0] * 4], [[0, 0, 1, 1]])
         >>> oracle = Oracle(model, gf_b, gamma=0.98)
         >>> env = make_product_env(model, gf_b, num_envs=64, seed=0)

@@ -91,7 +91,7 @@ def record_agent_paths(
     Examples:
         >>> from torchrl_ltl.envs import Warehouse
         >>> from torchrl_ltl.evaluation import JointOracle
-        >>> from torchrl_ltl.transforms import make_warehouse_env
+        >>> from torchrl_ltl.envs import make_warehouse_env
         >>> world = Warehouse("a . b\\n0 . 1")
         >>> env = make_warehouse_env(1, world=world, seed=0)
         >>> paths = record_agent_paths(env, JointOracle(world).policy(), steps=12)

@@ -57,7 +57,7 @@ def make_agent_q_actors(
     :func:`agent_transitions`.
 
     Args:
-        env: a multi-agent env such as :func:`~torchrl_ltl.transforms.make_warehouse_env`'s.
+        env: a multi-agent env such as :func:`~torchrl_ltl.envs.make_warehouse_env`'s.
         group: the agent group key.
         message: give each network the partner's q history (the paper) or not.
         observation_key, history_key, message_key, action_mask_key, action_value_key: per-agent key names
@@ -71,7 +71,7 @@ def make_agent_q_actors(
         ConfigError: the env has no such group or entries, or sizes that do not fit each other.
 
     Examples:
-        >>> from torchrl_ltl.transforms import make_warehouse_env
+        >>> from torchrl_ltl.envs import make_warehouse_env
         >>> env = make_warehouse_env(3, seed=0)
         >>> actors = make_agent_q_actors(env)
         >>> len(actors), type(actors[0].module[0].module).__name__
@@ -160,7 +160,7 @@ class AgentwisePolicy(TensorDictModuleBase):
             number of agents.
 
     Examples:
-        >>> from torchrl_ltl.transforms import make_warehouse_env
+        >>> from torchrl_ltl.envs import make_warehouse_env
         >>> env = make_warehouse_env(3, seed=0)
         >>> policy = AgentwisePolicy(make_agent_q_actors(env))
         >>> policy.out_keys

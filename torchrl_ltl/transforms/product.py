@@ -12,6 +12,7 @@ from torchrl.envs import EnvBase, Transform
 from torchrl.envs.batched_envs import BatchedEnvBase
 
 from ..automata import LDGBA, MAX_PROPOSITIONS, LabelProjection, ProductTables, product_tables
+from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError, TooManyPropositionsError
 from ._checks import ROOT_HINT, keep_unreset, positive_int, require, spec_entry
 
@@ -124,7 +125,7 @@ class LDGBAProduct(Transform):
     lookup is elementwise, so agent ``i``'s ``q`` reads only agent ``i``'s labels and actions, and its
     ε-jumps hold only agent ``i``. The done is shared: any agent entering the sink sets the root
     ``"terminated"``. (Agents with different tasks would each need their own product and keys.)
-    :func:`~torchrl_ltl.transforms.make_warehouse_env` builds this.
+    :func:`~torchrl_ltl.envs.make_warehouse_env` builds this.
 
     Args:
         ldgba: the task automaton.
@@ -174,8 +175,8 @@ class LDGBAProduct(Transform):
         self,
         ldgba: LDGBA,
         *,
-        reward: float = 10.0,
-        reward_mode: str = "frontier",
+        reward: float = DEFAULT_REWARD,
+        reward_mode: str = DEFAULT_REWARD_MODE,
         epsilon: str = "action",
         epsilon_prob: float | None = None,
         terminate_on_sink: bool = True,

@@ -9,10 +9,10 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.envs import paper_gridworld
+from torchrl_ltl.envs import Cell, GridWorld, make_product_env, paper_gridworld
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.modules import make_q_actor
-from torchrl_ltl.transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, make_product_env
+from torchrl_ltl.transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow
 
 STATE_KEYS = ("observation_window", "q_history", "q", "action_mask")
 
@@ -64,6 +64,16 @@ def test_formula_task():
     check_env_specs(env)
 
 
+def test_gridworld_or_its_model():
+    legend = {"a": Cell("a"), "b": Cell("b"), "c": Cell("c", trap=True)}
+    world = GridWorld("a . b\n. c .", legend, start=(1, 0))
+    from_world = make_product_env(world, "GF(a & F b) & G !c", num_envs=3, seed=0)
+    from_model = make_product_env(world.model, "GF(a & F b) & G !c", num_envs=3, seed=0)
+    check_env_specs(from_world)
+    assert from_world.base_env.model is world.model
+    assert torch.equal(from_world.reset()["observation_window"], from_model.reset()["observation_window"])
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
@@ -80,7 +90,7 @@ def test_bad_input(kwargs, error, match):
 
 
 def test_bad_model_and_task():
-    with pytest.raises(ConfigError, match="model must be a PLPOMDP"):
+    with pytest.raises(ConfigError, match="model must be a PLPOMDP or a GridWorld, got str"):
         make_product_env("task", task1(), num_envs=2)
     with pytest.raises(ConfigError, match="task must be an LTL formula string or an LDGBA, got int"):
         make_product_env(paper_gridworld("task"), 42, num_envs=2)

@@ -10,7 +10,7 @@ from torchrl.envs import EnvBase
 from ..errors import ConfigError, ShapeError
 from ._sampling import CategoricalTable
 from ._warehouse_rules import BOX_STATUSES, box_step, resolve_moves
-from .warehouse import Warehouse
+from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse
 
 __all__ = ["WarehouseEnv"]
 
@@ -86,7 +86,7 @@ class WarehouseEnv(EnvBase):
     def __init__(
         self,
         num_envs: int = 1,
-        max_steps: int | None = 300,
+        max_steps: int | None = WAREHOUSE_MAX_STEPS,
         device: torch.device | str = "cpu",
         seed: int | None = None,
         *,
