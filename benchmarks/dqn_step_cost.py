@@ -15,54 +15,56 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
 from tensordict.nn import TensorDictSequential
-from time_to_quality import ROOT, load_recipe
-from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.objectives import DQNLoss, HardUpdate
 
 from torchrl_ltl.modules import make_egreedy_module, make_q_actor
+from torchrl_ltl.training import (
+    DQNConfig,
+    DQNLearner,
+    ReplayConfig,
+    load_config,
+    make_collector,
+    make_replay_buffer,
+    make_task_env,
+    task_world,
+)
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 
-def measure(recipe, cfg, threads: int, batches: int, updates: int) -> tuple[float, float]:
+def measure(config: DQNConfig, threads: int, batches: int, updates: int) -> tuple[float, float]:
+    """Mean seconds of one collector batch and of one update, built as ``recipes/dqn.py`` builds them."""
     torch.set_num_threads(threads)
     torch.manual_seed(0)
-    model, setting, ldgba = recipe.build_world_and_task(cfg)
-    env = recipe.make_env(cfg, model, ldgba, num_envs=cfg.env.num_envs, max_steps=setting.max_steps, seed=0)
-    actor = make_q_actor(cfg.network.kind, env, **dict(cfg.network[cfg.network.kind]))
+    model, setting, ldgba = task_world(config.env)
+    config.loss.gamma = config.loss.gamma or setting.gamma
+    max_steps = config.env.max_steps or setting.max_steps
+    env = make_task_env(config.env, model, ldgba, num_envs=config.env.num_envs, max_steps=max_steps, seed=0)
+    actor = make_q_actor(str(config.network.kind), env, **config.network.sizes())
     policy = TensorDictSequential(actor, make_egreedy_module(actor, eps_init=0.5, eps_end=0.5))
-    collector = Collector(env, policy, frames_per_batch=cfg.collector.frames_per_batch, total_frames=-1,
-                          auto_register_policy_transforms=False)  # fmt: skip
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(100_000), batch_size=cfg.buffer.batch_size)
-    loss_module = DQNLoss(actor, delay_value=True, double_dqn=cfg.loss.double_dqn)
-    loss_module.make_value_estimator(gamma=setting.gamma)
-    updater = HardUpdate(loss_module, value_network_update_interval=cfg.loss.hard_update_interval)
-    optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.optim.lr)
+    collector = make_collector(env, policy, config.collector)
+    obs_keys = [*actor.in_keys, "action_mask"]
+    keys = [*obs_keys, "action", *[("next", k) for k in [*obs_keys, "reward", "done", "terminated", "truncated"]]]
+    replay = ReplayConfig(size=100_000, batch_size=config.buffer.batch_size, learning_starts=0)
+    buffer, store = make_replay_buffer(replay, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma)
+    learner = DQNLearner(actor, config.loss, config.optim)
     iterator = iter(collector)
     for _ in range(5):  # warm-up, and enough data to sample from
-        buffer.extend(next(iterator).reshape(-1))
+        buffer.extend(store(next(iterator)))
     start = time.perf_counter()
     for _ in range(batches):
-        buffer.extend(next(iterator).reshape(-1))
+        buffer.extend(store(next(iterator)))
     per_batch = (time.perf_counter() - start) / batches
     collector.shutdown()
-
-    def update() -> None:
-        loss = loss_module(buffer.sample())["loss"]
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.optim.max_grad_norm)
-        optimizer.step()
-        updater.step()
-
     for _ in range(5):
-        update()
+        learner.update(buffer.sample())
     start = time.perf_counter()
     for _ in range(updates):
-        update()
+        learner.update(buffer.sample())
     return per_batch, (time.perf_counter() - start) / updates
 
 
@@ -73,14 +75,13 @@ def main() -> None:
     parser.add_argument("--batches", type=int, default=30)
     parser.add_argument("--updates", type=int, default=50)
     args = parser.parse_args()
-    recipe = load_recipe()
-    with initialize_config_dir(config_dir=str(ROOT / "recipes" / "config"), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
         cfg = compose(config_name=args.config)
     frames, batch = cfg.collector.frames_per_batch, cfg.buffer.batch_size
     print(f"| threads | collector batch ({frames} frames) | update (batch {batch}) |")
     print("|---|---|---|")
     for threads in args.threads:
-        per_batch, per_update = measure(recipe, cfg, threads, args.batches, args.updates)
+        per_batch, per_update = measure(load_config(cfg, DQNConfig), threads, args.batches, args.updates)
         print(f"| {threads} | {per_batch * 1e3:.1f} ms | {per_update * 1e3:.1f} ms |")
 
 

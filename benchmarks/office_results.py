@@ -23,14 +23,12 @@ import shutil
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 from results_table import command
-from time_to_quality import load_recipe
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ltl.evaluation import Oracle, evaluate
 from torchrl_ltl.modules import make_q_actor
-from torchrl_ltl.training import torch_threads
+from torchrl_ltl.training import DQNConfig, load_config, make_task_env, task_world, torch_threads
 
 ROWS = {
     "office_task1_4dir": "Task 1, four directions",
@@ -53,18 +51,18 @@ def discounted_return(env, policy, *, steps: int, gamma: float, seed: int) -> fl
     return float((reward * in_episode * discount).sum(1).mean())
 
 
-def compare(recipe, run_dir: Path, episodes: int) -> dict:
+def compare(run_dir: Path, episodes: int) -> dict:
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    cfg = OmegaConf.create(metrics["config"])
-    model, setting, ldgba = recipe.build_world_and_task(cfg)
+    cfg = load_config(metrics["config"], DQNConfig)  # the world and env builders the run trained with
+    model, setting, ldgba = task_world(cfg.env)
     steps, gamma = cfg.env.max_steps or setting.max_steps, cfg.loss.gamma or setting.gamma
     with torch_threads(1):
-        oracle = Oracle(model, ldgba, gamma=gamma, reward=cfg.env.reward, reward_mode=cfg.env.reward_mode)
+        oracle = Oracle(model, ldgba, gamma=gamma, reward=cfg.env.reward, reward_mode=str(cfg.env.reward_mode))
     exact = oracle.expected(steps)
     if not (run_dir / "model.pt").is_file():  # metrics only (e.g. results/office): the run's own evaluation
         return {"metrics": metrics, "exact": exact, "same": None, "discounted": None}
-    env = recipe.make_env(cfg, model, ldgba, num_envs=episodes, max_steps=steps, seed=cfg.eval.seed)
-    actor = make_q_actor(cfg.network.kind, env, **OmegaConf.to_container(cfg.network[cfg.network.kind]))
+    env = make_task_env(cfg.env, model, ldgba, num_envs=episodes, max_steps=steps, seed=cfg.eval.seed)
+    actor = make_q_actor(str(cfg.network.kind), env, **cfg.network.sizes())
     actor.load_state_dict(torch.load(run_dir / "model.pt", weights_only=False)["actor"])
     policies = {"learned": actor, "oracle": oracle.policy()}
     same = {name: evaluate(env, policy, episodes=episodes, steps=steps, seed=cfg.eval.seed, oracle=oracle)
@@ -94,7 +92,7 @@ def table(results: dict[str, dict]) -> str:
         lines.append(
             f"| {ROWS.get(name, name)} | {final['return_mean']:,.1f} ± {se:,.1f} | {final['ratio_to_oracle']:.3f} | "
             f"{compared}"
-            f"{m['frames'] / 1e6:.1f} M ({m['episodes']:,}) | {m['train_seconds'] / 60:.0f} min | {command(name, m)} |"
+            f"{m['frames'] / 1e6:.1f} M ({m['episodes']:,}) | {m['train_seconds'] / 60:.0f} min | {command(m)} |"
         )
     return "\n".join(lines)
 
@@ -107,10 +105,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="which seed folder of each run")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    recipe = load_recipe()  # recipes/dqn.py: its world and env builders are the ones the runs trained with
     runs = Path(args.runs)
     names = [n for n in ROWS if (runs / n / f"seed{args.seed}" / "metrics.json").is_file()]
-    results = {name: compare(recipe, runs / name / f"seed{args.seed}", args.episodes) for name in names}
+    results = {name: compare(runs / name / f"seed{args.seed}", args.episodes) for name in names}
     print(table(results))
     if args.copy:
         for name in names:

@@ -21,10 +21,10 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 
 from torchrl_ltl.envs import PAPER_GRIDWORLDS
 from torchrl_ltl.evaluation.plots import paper_score, plot_reward_curves
+from torchrl_ltl.training import reproduce_command
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
@@ -71,13 +71,9 @@ def paper_curve_score(metrics: dict) -> float:
     return paper_score(metrics["episode_returns"], block=block)
 
 
-def command(name: str, metrics: dict) -> str:
-    """The run's command: the experiment config plus the overrides of collector.total_frames it ran with."""
-    with initialize_config_dir(str(CONFIG_DIR), version_base=None):
-        default = compose(config_name=name).collector.total_frames
-    ran = metrics["config"]["collector"]["total_frames"]
-    override = "" if ran == default else f" collector.total_frames={ran:_}"
-    return f"`python recipes/dqn.py --config-name {name} seed=<k>{override}`"
+def command(metrics: dict) -> str:
+    """The run's command: its experiment file and every setting it ran with that the file does not give."""
+    return f"`{reproduce_command(metrics['config'], config_dir=CONFIG_DIR)}`"
 
 
 def table(runs: dict[str, list[dict]]) -> str:
@@ -101,7 +97,7 @@ def table(runs: dict[str, list[dict]]) -> str:
             f"| {ROWS.get(name, name)} | {_mean_sd(final)} | {_mean_sd(ratio, '{:.3f}')} | "
             f"{_mean_sd(curve)} ({episodes:,} episodes) | {'-' if paper is None else f'{paper:,.0f}'} | "
             f"{metrics[0]['oracle_return']:,.0f} | {seeds} | {metrics[0]['frames'] / 1e6:.1f} M | "
-            f"{_mean_sd(seconds)} s | {command(name, metrics[0])} |"
+            f"{_mean_sd(seconds)} s | {command(metrics[0])} |"
         )
     return "\n".join(lines)
 

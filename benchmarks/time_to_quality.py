@@ -4,7 +4,7 @@ Usage:
     python benchmarks/time_to_quality.py [--config task2_static_q] [--seeds 0 1 2] [--target 0.9]
         [--threads 1] [--interval 100000] [--out results/time_to_quality] [override ...]
 
-Each seed runs ``recipes/dqn.py`` with ``eval.stop_ratio=<target>``: greedy evaluations (32 fixed-seed
+Each seed runs the command ``recipes/dqn.py`` with ``eval.stop_ratio=<target>``: greedy evaluations (32 fixed-seed
 episodes of the paper's length) every ``--interval`` frames, stopping at the first one whose
 ``ratio_to_oracle`` (mean accumulated reward over the fully observable optimum) reaches the target, or at
 the config's ``collector.total_frames``. The clock starts when the run starts: building the envs, the
@@ -24,29 +24,20 @@ default 1: on a shared 2-core machine a second intra-op thread slows these small
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 from matplotlib.figure import Figure
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPE = ROOT / "recipes" / "dqn.py"
 
 
-def load_recipe():
-    spec = importlib.util.spec_from_file_location("recipes_dqn", RECIPE)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-def run_seed(recipe, args: argparse.Namespace, seed: int, run_dir: Path) -> dict:
+def run_seed(args: argparse.Namespace, seed: int, run_dir: Path) -> dict:
     overrides = [
         f"seed={seed}",
         f"threads={args.threads}",
@@ -59,9 +50,9 @@ def run_seed(recipe, args: argparse.Namespace, seed: int, run_dir: Path) -> dict
         "outputs.figures=false",
         *args.overrides,
     ]
-    with initialize_config_dir(config_dir=str(ROOT / "recipes" / "config"), version_base="1.3"):
-        cfg = compose(config_name=args.config, overrides=overrides)
-    return dict(summarise(recipe.train(cfg), args.target), overrides=overrides)
+    subprocess.run([sys.executable, str(RECIPE), "--config-name", args.config, *overrides], check=True)
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    return dict(summarise(metrics, args.target), overrides=overrides)
 
 
 def summarise(metrics: dict, target: float) -> dict:
@@ -118,9 +109,8 @@ def main() -> None:
         results = [summarise(json.loads(p.read_text()), args.target) for p in paths]
         results = [r for r in results if r["seed"] in args.seeds]
     else:
-        recipe = load_recipe()
         with tempfile.TemporaryDirectory() as tmp:
-            results = [run_seed(recipe, args, seed, Path(tmp) / f"seed{seed}") for seed in args.seeds]
+            results = [run_seed(args, seed, Path(tmp) / f"seed{seed}") for seed in args.seeds]
     for result in results:
         print(f"\n{args.config} seed {result['seed']}: seconds, frames, ratio_to_oracle")
         for seconds, frames, ratio in result["curve"]:

@@ -1,22 +1,19 @@
 """Run an office policy on the PyBullet TurtleBot: task rounds, violations, the robot's path and an animation.
 
 Usage (from the repository root):
-    python recipes/bullet_office.py run_dir=runs/office/office_task1_4dir/seed0       # the run's model.pt
-    python recipes/bullet_office.py run_dir=... policy=checkpoint                     # its latest checkpoint
-    python recipes/bullet_office.py policy=oracle experiment=office_task1_4dir        # the exact oracle
+    python recipes/bullet_office.py run_dir=runs/office_task1_4dir/seed0        # the run's model.pt
+    python recipes/bullet_office.py run_dir=... policy=best                     # its best evaluated policy
+    python recipes/bullet_office.py run_dir=... policy=checkpoint               # its newest checkpoint
+    python recipes/bullet_office.py policy=oracle experiment=office_task1_4dir  # the exact oracle
     python recipes/bullet_office.py run_dir=... steps=600 success=1.0 logger.backend=csv
 
-The policy is a network trained by ``recipes/dqn.py`` on the tabular office, or the oracle of that office
-(value iteration on the fully observable product; it reads the privileged ``"state"`` and ``"q"``). The
-robot's world is :class:`~torchrl_ltl.envs.bullet.OfficeBulletEnv` seen through
-:func:`~torchrl_ltl.envs.bullet.as_torchrl_env`, with the transforms that ``recipes/dqn.py`` builds from the
-run's config (product with the task automaton, observation window, history): the network reads exactly the
-keys it was trained on. Every discrete action is a real drive of the robot (about 65 ms of wall time each).
-
-Outputs in ``output_dir``: ``path.png`` (overhead TinyRenderer image, the robot's path coloured by the leg of
-the task it was on), ``animation.gif`` (the first actions), ``metrics.json`` (accepting transitions,
-violations = moves into ``S``, task rounds completed, reward...); the logger (W&B, offline without
-credentials, or CSV) receives the same.
+The policy is a network trained by ``recipes/dqn.py`` on the tabular office, or the oracle of that office (it
+reads the privileged ``"state"`` and ``"q"``). The robot's world is ``OfficeBulletEnv`` seen through
+``as_torchrl_env``, behind the transforms ``recipes/dqn.py`` builds from the run's config, so the network reads
+exactly the keys it was trained on. Every action is a real drive of the robot (about 65 ms of wall time).
+Outputs in ``output_dir``: ``path.png`` (the robot's path over the overhead image, coloured by the leg of the
+task), ``animation.gif`` (the first actions), ``metrics.json`` (accepting transitions, violations = moves into
+``S``, rounds, reward); the logger (W&B, offline without credentials, or CSV) receives the same.
 """
 
 from __future__ import annotations
@@ -28,100 +25,69 @@ from pathlib import Path
 import hydra
 import numpy as np
 import torch
-from dqn import OFFICE, build_world_and_task, make_env, seed_everything
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from matplotlib.figure import Figure
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from torchrl.objectives import DQNLoss
 from tqdm import tqdm
 
-from torchrl_ltl.envs.bullet import OfficeBulletEnv, as_torchrl_env, save_animation
+from torchrl_ltl.envs import OFFICE_TASK_LEGS, OFFICE_TASK_REPEATS, OFFICE_VIOLATION
+from torchrl_ltl.envs.bullet import OfficeBulletEnv, bullet_product_env, plot_office_path, save_animation
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import Oracle
 from torchrl_ltl.modules import make_q_actor
 from torchrl_ltl.training import (
-    LOGGER_BACKENDS,
-    check_bool,
-    check_choice,
-    check_float,
-    check_int,
-    has_checkpoint,
-    load_checkpoint,
-    log_figure,
-    make_logger,
+    OFFICE,
+    BulletOfficeConfig,
+    DQNConfig,
+    RunCheckpoint,
+    RunLogger,
+    config_dict,
+    load_best_policy,
+    load_config,
+    make_task_env,
+    seed_everything,
+    task_world,
 )
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-POLICIES = ("model", "checkpoint", "oracle")
-VIOLATION = "S"  # entering the storage room breaks G !S in both tasks
-#: The legs of one round of each office task, in order; each leg is done on reaching any of its rooms. Task 1
-#: repeats its round (GF), Task 2 is done after one (then it only has to stay out of S).
-TASK_LEGS = {"task1": (("Print",), ("a", "c")), "task2": (("Print",), ("a", "c"), ("Sply",))}
-REPEATED = {"task1": True, "task2": False}
 
 
 # ---------------------------------------------------------------------------------------------- config
-def check_config(cfg: DictConfig) -> None:
-    """Every value this script reads, checked up front: a bad one raises ConfigError naming its key."""
-    policy = check_choice(cfg, "policy", POLICIES)
-    run_dir, experiment = cfg.run_dir, cfg.experiment
-    if policy != "oracle" and (run_dir is None or experiment is not None):
-        raise ConfigError(
-            f"policy={policy} with run_dir={run_dir!r}, experiment={experiment!r}: a trained policy comes from "
-            "a run folder of recipes/dqn.py; set run_dir=<that folder> and experiment=null."
-        )
-    if policy == "oracle" and (run_dir is None) == (experiment is None):
-        raise ConfigError(
-            f"policy=oracle with run_dir={run_dir!r}, experiment={experiment!r}: give exactly one of them, the "
-            "office run (a run folder) or experiment (e.g. office_task1_4dir) whose task the oracle solves."
-        )
-    if run_dir is not None:
-        if not Path(run_dir).is_dir():
-            raise ConfigError(f"run_dir={run_dir!r} is not a folder; pass a run folder of recipes/dqn.py.")
-        has_model, has_ckpt = (Path(run_dir) / "model.pt").is_file(), has_checkpoint(Path(run_dir) / "checkpoint")
-        if policy == "model" and not has_model:
+def check_sources(cfg: BulletOfficeConfig) -> None:
+    """The run folder or experiment named in the config exists and holds what the policy needs."""
+    if cfg.run_dir is not None:
+        run_dir = Path(cfg.run_dir)
+        if not run_dir.is_dir():
+            raise ConfigError(f"run_dir={cfg.run_dir!r} is not a folder; pass a run folder of recipes/dqn.py.")
+        needs = {"model": ["model.pt"], "best": ["best_policy"], "checkpoint": ["checkpoint"],
+                 "oracle": ["model.pt", "checkpoint"]}  # fmt: skip
+        if not any((run_dir / name).exists() for name in needs[str(cfg.policy)]):
             raise ConfigError(
-                f"run_dir={run_dir!r} has no model.pt (written when a run finishes); use policy=checkpoint for a "
-                "run still training."
+                f"run_dir={cfg.run_dir!r} has no {' or '.join(needs[str(cfg.policy)])} for policy={cfg.policy} "
+                "(model.pt: when a run ends; best_policy/: at its first evaluation; checkpoint/: at a checkpoint)."
             )
-        if policy == "checkpoint" and not has_ckpt:
-            raise ConfigError(f"run_dir={run_dir!r} has no checkpoint/ (checkpoint.interval_frames was null?).")
-        if policy == "oracle" and not (has_model or has_ckpt):
-            raise ConfigError(f"run_dir={run_dir!r} has neither model.pt nor checkpoint/ to read its config from.")
-    if experiment is not None and not (CONFIG_DIR / f"{experiment}.yaml").is_file():
-        raise ConfigError(f"experiment={experiment!r}: no recipes/config/{experiment}.yaml.")
-    check_int(cfg, "seed", minimum=0)
-    check_int(cfg, "threads")
-    check_int(cfg, "steps")
-    check_float(cfg, "success", low=0, high=1, low_open=True)
-    check_int(cfg, "image_size", minimum=64)
-    check_int(cfg, "animation.actions", minimum=0)
-    check_int(cfg, "animation.record_every")
-    check_float(cfg, "animation.fps", low=0, low_open=True)
-    check_choice(cfg, "logger.backend", LOGGER_BACKENDS)
-    check_choice(cfg, "logger.offline", ["auto", True, False])
-    check_bool(cfg, "progress")
+    if cfg.experiment is not None and not (CONFIG_DIR / f"{cfg.experiment}.yaml").is_file():
+        raise ConfigError(f"experiment={cfg.experiment!r}: no recipes/config/{cfg.experiment}.yaml.")
 
 
-def training_config(cfg: DictConfig) -> tuple[DictConfig, dict | None]:
-    """The recipes/dqn.py config that fixes world, task and transforms, and the saved weights (if any)."""
+def training_config(cfg: BulletOfficeConfig) -> DQNConfig:
+    """The recipes/dqn.py config of the run (or experiment): world, task, transforms and network."""
     if cfg.run_dir is None:
-        run_cfg, actor_state = _compose(cfg.experiment), None
-    elif cfg.policy == "model" or (cfg.policy == "oracle" and (Path(cfg.run_dir) / "model.pt").is_file()):
-        saved = torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False)
-        run_cfg, actor_state = OmegaConf.create(saved["config"]), saved["actor"]
-    else:  # the latest checkpoint: the DQN loss's state (online and target networks)
-        saved = load_checkpoint(Path(cfg.run_dir) / "checkpoint")
-        run_cfg, actor_state = OmegaConf.create(saved["config"]), saved["loss"]
+        record = _compose(cfg.experiment)
+    elif (Path(cfg.run_dir) / "model.pt").is_file():
+        record = torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False)["config"]
+    else:
+        record = RunCheckpoint.read(RunCheckpoint.newest_usable(cfg.run_dir), "config")
+    run_cfg = load_config(record, DQNConfig)
     if run_cfg.env.world != OFFICE:
         raise ConfigError(
-            f"the run's env.world is {run_cfg.env.world!r}: bullet_office runs office policies (env.world=office, "
+            f"the run's env.world is '{run_cfg.env.world}': bullet_office runs office policies (env.world=office, "
             "e.g. recipes/dqn.py --config-name office_task1_4dir)."
         )
-    return run_cfg, actor_state
+    return run_cfg
 
 
 def _compose(experiment: str) -> DictConfig:
@@ -133,37 +99,25 @@ def _compose(experiment: str) -> DictConfig:
 
 
 # ---------------------------------------------------------------------------------------------- policy and env
-def make_policy(cfg: DictConfig, run_cfg: DictConfig, actor_state: dict | None, tabular_env, model, ldgba):
-    """The greedy trained actor (wired to the training env's specs) or the oracle's policy."""
+def make_policy(cfg: BulletOfficeConfig, run_cfg: DQNConfig, tabular_env, model, ldgba):
+    """The greedy trained actor (wired to the training env's specs, weights of ``cfg.policy``) or the oracle's."""
     if cfg.policy == "oracle":
         gamma = run_cfg.loss.gamma or model.metadata["paper"].gamma
-        oracle = Oracle(model, ldgba, gamma=gamma, reward=run_cfg.env.reward, reward_mode=run_cfg.env.reward_mode)
+        oracle = Oracle(model, ldgba, gamma=gamma, reward=run_cfg.env.reward, reward_mode=str(run_cfg.env.reward_mode))
         return oracle.policy()
-    kind = run_cfg.network.kind
-    actor = make_q_actor(kind, tabular_env, **OmegaConf.to_container(run_cfg.network[kind]))
+    actor = make_q_actor(str(run_cfg.network.kind), tabular_env, **run_cfg.network.sizes())
     if cfg.policy == "model":
-        actor.load_state_dict(actor_state)
-    else:  # the DQN loss shares the actor's parameters as its online network: loading it loads the actor
-        DQNLoss(actor, delay_value=True).load_state_dict(actor_state)
+        actor.load_state_dict(torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False)["actor"])
+    elif cfg.policy == "best":
+        load_best_policy(cfg.run_dir, actor)
+    else:  # the newest checkpoint's learner: its loss holds the online network, the actor's parameters
+        learners = RunCheckpoint.read(RunCheckpoint.newest_usable(cfg.run_dir), "learners")["learners"]
+        DQNLoss(actor, delay_value=True).load_state_dict(learners[0]["loss"])
     return actor
 
 
-def make_bullet_env(cfg: DictConfig, run_cfg: DictConfig, tabular_env, start) -> tuple[TransformedEnv, OfficeBulletEnv]:
-    """The PyBullet office behind a copy of the training env's transforms (product, window, history)."""
-    bullet = OfficeBulletEnv(
-        run_cfg.env.observation_setting,
-        start=start,
-        success=cfg.success,
-        render_size=cfg.image_size,
-        record_every=cfg.animation.record_every if cfg.animation.actions else None,
-    )
-    env = TransformedEnv(as_torchrl_env(bullet), tabular_env.transform.clone())
-    env.set_seed(cfg.seed)
-    return env, bullet
-
-
 # ---------------------------------------------------------------------------------------------- run
-def drive(env: TransformedEnv, bullet: OfficeBulletEnv, policy, cfg: DictConfig, legs, repeated: bool):
+def drive(env: TransformedEnv, bullet: OfficeBulletEnv, policy, cfg: BulletOfficeConfig, legs, repeated: bool):
     """``cfg.steps`` greedy steps; a done episode (a violation) restarts at the start cell.
 
     Returns the per-step data (``TensorDict [T]``), the robot's path of every episode as segments
@@ -203,72 +157,45 @@ def drive(env: TransformedEnv, bullet: OfficeBulletEnv, policy, cfg: DictConfig,
     return torch.stack(steps).contiguous(), episodes, frames, rounds
 
 
-def _output_dir(cfg: DictConfig) -> Path:
+def _output_dir(cfg: BulletOfficeConfig) -> Path:
     if cfg.output_dir is not None:
         folder = Path(cfg.output_dir)
     elif cfg.run_dir is not None:
         folder = Path(cfg.run_dir) / f"bullet_{cfg.policy}"
     else:
-        folder = Path("runs/bullet_office") / cfg.experiment / cfg.policy
+        folder = Path("runs/bullet_office") / cfg.experiment / str(cfg.policy)
     folder.mkdir(parents=True, exist_ok=True)
     return folder
-
-
-def path_figure(bullet: OfficeBulletEnv, episodes, legs, title: str) -> Figure:
-    """The overhead camera image with the robot's path of each episode, coloured by the leg of the task."""
-    names = [f"to {' or '.join(leg)}" for leg in legs] + ["task done"]
-    fig = Figure(figsize=(7.2, 5.2), constrained_layout=True)
-    ax = fig.add_subplot()
-    ax.imshow(bullet.camera.capture())
-    layout, camera = bullet.layout, bullet.camera
-    for room in layout.rooms:  # the name in the upper part of the room's cell, clear of the path
-        centre = bullet.scene.cell_centre(layout.resolve_cell(room)) + (0.0, 0.3 * bullet.scene.geometry.cell_size)
-        ax.text(*camera.to_pixels([centre])[0], room, ha="center", va="center", fontsize=11, alpha=0.7)
-    # The robot drives through cell centres: each leg is shifted a little so that legs over one route stay visible.
-    shift = camera.size / 160
-    shown = set()
-    for episode in episodes:
-        for points, leg in episode:
-            if len(points) < 2:
-                continue  # the robot did not move (a wall ahead, or the noise said stay)
-            pixels = camera.to_pixels(points) + shift * (leg - (len(legs) - 1) / 2)
-            label = None if leg in shown else names[leg]
-            shown.add(leg)
-            ax.plot(pixels[:, 0], pixels[:, 1], color=f"C{leg}", lw=2, alpha=0.85, label=label)
-        starts = [points for points, _ in episode if len(points)]
-        if starts:
-            first, last = camera.to_pixels(starts[0][:1]), camera.to_pixels(starts[-1][-1:])
-            ax.plot(*first.T, marker="o", ms=9, mfc="none", mec="k", mew=2, ls="none")
-            ax.plot(*last.T, marker="s", ms=9, mfc="none", mec="k", mew=2, ls="none")
-    ax.set_axis_off()
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, title="leg of the task")
-    ax.set_title(title, fontsize=10)
-    return fig
 
 
 def run(cfg: DictConfig) -> dict:
     """Runs the policy in PyBullet; returns the metrics also written to ``output_dir/metrics.json``."""
     wall_start = time.perf_counter()
-    check_config(cfg)
+    cfg = load_config(cfg, BulletOfficeConfig)
+    check_sources(cfg)
     torch.set_num_threads(cfg.threads)
     seed_everything(cfg.seed)
-    run_cfg, actor_state = training_config(cfg)
-    model, setting, ldgba = build_world_and_task(run_cfg)
+    run_cfg = training_config(cfg)
+    model, setting, ldgba = task_world(run_cfg.env)
     # The training env of the run, one row: the source of the transforms and of the actor's specs.
-    tabular_env = make_env(run_cfg, model, ldgba, num_envs=1, max_steps=setting.max_steps, seed=cfg.seed)
-    policy = make_policy(cfg, run_cfg, actor_state, tabular_env, model, ldgba)
-    env, bullet = make_bullet_env(cfg, run_cfg, tabular_env, setting.start)
-    task, legs = run_cfg.env.task, TASK_LEGS[run_cfg.env.task]
+    tabular_env = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=setting.max_steps, seed=cfg.seed)
+    policy = make_policy(cfg, run_cfg, tabular_env, model, ldgba)
+    # The PyBullet office behind a copy of the training env's transforms (product, window, history).
+    bullet = OfficeBulletEnv(str(run_cfg.env.observation_setting), start=setting.start, success=cfg.success,
+                             render_size=cfg.image_size,
+                             record_every=cfg.animation.record_every if cfg.animation.actions else None)  # fmt: skip
+    env = bullet_product_env(tabular_env, bullet, seed=cfg.seed)
+    task, legs = run_cfg.env.task, OFFICE_TASK_LEGS[run_cfg.env.task]
 
     output_dir = _output_dir(cfg)
-    data, episodes, frames, rounds = drive(env, bullet, policy, cfg, legs, REPEATED[task])
+    data, episodes, frames, rounds = drive(env, bullet, policy, cfg, legs, OFFICE_TASK_REPEATS[task])
     moves = ~data["next", "epsilon_step"].reshape(-1)
-    entered_s = (data["next", "label"] & (1 << bullet.aps.index(VIOLATION))).bool() & moves
+    entered_s = (data["next", "label"] & (1 << bullet.aps.index(OFFICE_VIOLATION))).bool() & moves
     metrics = {
-        "policy": cfg.policy,
+        "policy": str(cfg.policy),
         "source": cfg.run_dir or cfg.experiment,
         "experiment": run_cfg.name,
-        "observation_setting": run_cfg.env.observation_setting,
+        "observation_setting": str(run_cfg.env.observation_setting),
         "task": task,
         "formula": setting.formula,
         "seed": cfg.seed,
@@ -284,7 +211,7 @@ def run(cfg: DictConfig) -> dict:
     }
     title = (f"{run_cfg.name}, {cfg.policy}: {metrics['moves']} moves, {rounds} rounds, "
              f"{metrics['violations']} violations")  # fmt: skip
-    figure = path_figure(bullet, episodes, legs, title)
+    figure = plot_office_path(bullet, episodes, legs, title=title)
     figure.savefig(output_dir / "path.png", dpi=100)
     metrics["image"] = str(output_dir / "path.png")
     if frames:
@@ -292,16 +219,15 @@ def run(cfg: DictConfig) -> dict:
     metrics["wall_seconds"] = time.perf_counter() - wall_start
     env.close()
 
-    logger = make_logger(cfg.logger.backend, exp_name=f"{cfg.name}-{run_cfg.name}-{cfg.policy}",
-                         log_dir=output_dir / "logs", project=cfg.logger.project, offline=cfg.logger.offline,
-                         config=OmegaConf.to_container(cfg, resolve=True))  # fmt: skip
-    if logger is not None:
-        scalars = ("moves", "episodes", "accepting", "violations", "rounds", "reward", "wall_seconds")
-        logger.log_metrics({f"bullet/{k}": metrics[k] for k in scalars}, step=cfg.steps)
-        log_figure(logger, "bullet/path", output_dir / "path.png", step=cfg.steps)
-        if frames:
-            log_figure(logger, "bullet/animation", output_dir / "animation.gif", step=cfg.steps)
-        logger.shutdown()
+    logger = RunLogger(str(cfg.logger.backend), exp_name=f"{cfg.name}-{run_cfg.name}-{cfg.policy}",
+                       log_dir=output_dir / "logs", project=cfg.logger.project, mode=str(cfg.logger.mode),
+                       config=config_dict(cfg))  # fmt: skip
+    scalars = ("moves", "episodes", "accepting", "violations", "rounds", "reward", "wall_seconds")
+    logger.log({f"bullet/{k}": metrics[k] for k in scalars}, step=cfg.steps)
+    logger.log_figure("bullet/path", output_dir / "path.png", step=cfg.steps)
+    if frames:
+        logger.log_figure("bullet/animation", output_dir / "animation.gif", step=cfg.steps)
+    logger.close()
     with open(output_dir / "metrics.json", "w") as f:
         json.dump(metrics, f, indent=1)
     return metrics

@@ -18,6 +18,6 @@ network:
 collector:
   total_frames: 500_000    # the paper's 1,000 episodes x 500 steps
 exploration:
-  annealing_frames: 150_000
+  annealing_fraction: 0.3   # anneal ε over the first 150,000 of the 500,000 frames
 eval:
   interval_frames: 50_000

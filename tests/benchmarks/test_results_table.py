@@ -1,4 +1,4 @@
-"""benchmarks/results_table.py renders the kept results and names each run's non-default frame budget."""
+"""benchmarks/results_table.py renders the kept results, each with the command that reproduces the run."""
 
 from __future__ import annotations
 
@@ -31,9 +31,14 @@ def test_every_kept_run_gets_a_row(results_table):
     assert all(row.count("|") == 11 for row in rows)
 
 
-def test_command_shows_a_frame_override(results_table):
+def test_command_gives_what_the_file_does_not(results_table):
     metrics = json.loads((RESULTS / "task2_static_q" / "seed0" / "metrics.json").read_text())
-    assert "total_frames" not in results_table.command("task2_static_q", metrics)
+    assert results_table.command(metrics) == "`python recipes/dqn.py --config-name task2_static_q seed=<k>`"
     shorter = copy.deepcopy(metrics)
-    shorter["config"]["collector"]["total_frames"] = 1_500_000
-    assert results_table.command("task2_static_q", shorter).endswith("collector.total_frames=1_500_000`")
+    shorter["config"]["collector"]["total_frames"] = 1_500_000  # annealed over 600,000 frames, not 20 % of 1.5 M
+    assert results_table.command(shorter).endswith(
+        "collector.total_frames=1_500_000 exploration.annealing_frames=600_000`"
+    )
+    shorter["config"]["optim"]["lr"] = 0.01
+    shorter["config"]["logger"]["backend"] = "none"  # how a run logs does not change what it learns
+    assert "optim.lr=0.01" in results_table.command(shorter) and "logger" not in results_table.command(shorter)

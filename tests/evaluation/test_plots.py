@@ -48,11 +48,13 @@ def test_path_with_frontier_colours_by_visited_sets():
     assert len(path.states) == len(path.q) == len(path.visited) == len(path.epsilon) + 1
     fig = plot_grid_path(model.metadata["grid"], path)
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    assert legend == sorted(legend) and all(text.startswith("q0, visited") for text in legend)
+    states, markers = legend[:-2], legend[-2:]
+    assert states == sorted(states) and all(text.startswith("q0, visited") for text in states)
+    assert markers == ["start", "end"] and "acceptance sets visited" in fig.axes[0].get_legend().get_title().get_text()
 
 
 def test_path_skips_epsilon_steps():
     grid = paper_gridworld("task").metadata["grid"]
     path = GridPath(states=[0, 0, 1], q=[0, 1, 1], visited=None, epsilon=[True, False], reward=0.0)
     fig = plot_grid_path(grid, path)
-    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["q1"]  # the jump drew nothing
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["q1", "start", "end"]  # no jump drawn

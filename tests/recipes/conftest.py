@@ -1,4 +1,6 @@
-"""Loads recipes/dqn.py as a module and composes its Hydra configs with small, fast settings."""
+"""Loads recipes/dqn.py as a module and composes its Hydra configs with small, fast settings.
+
+Importing ``torchrl_ltl.training`` registers the recipes' schemas, which the experiment files start from."""
 
 from __future__ import annotations
 
@@ -8,6 +10,8 @@ from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
+
+import torchrl_ltl.training  # noqa: F401  (registers the schemas in Hydra's ConfigStore)
 
 RECIPES = Path(__file__).resolve().parents[2] / "recipes"
 CONFIG_DIR = RECIPES / "config"

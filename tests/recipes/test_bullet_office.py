@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import sys
+from dataclasses import replace
 
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
 from PIL import Image
 
+from torchrl_ltl.envs.bullet import OfficeBulletEnv, bullet_product_env
 from torchrl_ltl.errors import ConfigError
+from torchrl_ltl.training import BulletOfficeConfig, load_config, make_task_env, task_world
 
 from .conftest import CONFIG_DIR, RECIPES
 
@@ -21,14 +24,10 @@ FAST = ["logger.backend=csv", "progress=false", "image_size=96", "animation.acti
 
 @pytest.fixture(scope="module")
 def bullet_recipe():
-    """The script as a module; it imports the DQN recipe beside it (``dqn``), as when run from recipes/."""
-    sys.path.insert(0, str(RECIPES))
-    try:
-        spec = importlib.util.spec_from_file_location("recipes_bullet_office", RECIPES / "bullet_office.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(RECIPES))
+    """The script as a module (it imports no other script: what it shares with recipes/dqn.py is the library's)."""
+    spec = importlib.util.spec_from_file_location("recipes_bullet_office", RECIPES / "bullet_office.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
     return module
 
 
@@ -81,18 +80,21 @@ def test_trained_checkpoint_and_model_drive_the_robot(recipe, bullet_recipe, bul
     assert runs["model"]["cells"] == runs["checkpoint"]["cells"]
 
     # The oracle of a run solves the run's office task: the config comes from the run folder.
-    oracle_cfg, _ = bullet_recipe.training_config(bullet_cfg("policy=oracle", f"run_dir={trained_run}"))
+    oracle_cfg = bullet_recipe.training_config(load_config(bullet_cfg("policy=oracle", f"run_dir={trained_run}"),
+                                                           BulletOfficeConfig))  # fmt: skip
     assert oracle_cfg.name == "office_task1_4dir" and oracle_cfg.env.history_size == 5
-    cfg = bullet_cfg("policy=checkpoint", f"run_dir={trained_run}")
-    run_cfg, loss_state = bullet_recipe.training_config(cfg)
-    model, setting, ldgba = recipe.build_world_and_task(run_cfg)
-    tabular = recipe.make_env(run_cfg, model, ldgba, num_envs=1, max_steps=300, seed=0)
-    from_checkpoint = bullet_recipe.make_policy(cfg, run_cfg, loss_state, tabular, model, ldgba)
+    cfg = load_config(bullet_cfg("policy=checkpoint", f"run_dir={trained_run}"), BulletOfficeConfig)
+    run_cfg = bullet_recipe.training_config(cfg)
+    model, setting, ldgba = task_world(run_cfg.env)
+    tabular = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=300, seed=0)
+    from_checkpoint = bullet_recipe.make_policy(cfg, run_cfg, tabular, model, ldgba)
     saved = torch.load(trained_run / "model.pt", weights_only=False)["actor"]
     assert all(torch.equal(v, saved[k]) for k, v in from_checkpoint.state_dict().items())
+    best = bullet_recipe.make_policy(replace(cfg, policy="best"), run_cfg, tabular, model, ldgba)
+    assert best.state_dict().keys() == saved.keys()
 
     # The robot's env has the training env's keys and shapes (one env, unbatched): the actor reads it unchanged.
-    env, bullet = bullet_recipe.make_bullet_env(cfg, run_cfg, tabular, setting.start)
+    env = bullet_product_env(tabular, OfficeBulletEnv("four_direction", start=setting.start, render_size=64), seed=0)
     try:
         td, reference = env.reset(), tabular.reset()
         assert td["observation_window"].shape == reference["observation_window"].shape[1:]
@@ -108,13 +110,14 @@ def test_trained_checkpoint_and_model_drive_the_robot(recipe, bullet_recipe, bul
     [
         (["policy=model"], r"policy=model with run_dir=None"),
         (["policy=oracle"], r"policy=oracle with run_dir=None, experiment=None: give exactly one"),
-        (["policy=greedy"], r"policy='greedy': expected one of"),
         (["policy=model", "run_dir=/nonexistent/run"], r"run_dir='/nonexistent/run' is not a folder"),
         (["policy=oracle", "experiment=office_task3"], r"experiment='office_task3': no recipes/config"),
         (["policy=oracle", "experiment=task2_static_q"], r"env\.world is 'task': bullet_office runs office"),
-        (["policy=oracle", "experiment=office_task1_4dir", "success=0"], r"success=0"),
-        (["policy=oracle", "experiment=office_task1_4dir", "steps=0"], r"steps=0"),
-        (["policy=oracle", "experiment=office_task1_4dir", "logger.backend=mlflow"], r"logger\.backend='mlflow'"),
+        (
+            ["policy=oracle", "experiment=office_task1_4dir", "success=0"],
+            r"success=0\.0: expected a number in \(0, 1\]",
+        ),
+        (["policy=oracle", "experiment=office_task1_4dir", "steps=0"], r"steps=0: expected an integer in \[1, inf\)"),
     ],
 )
 def test_bad_config_raises(bullet_recipe, bullet_cfg, overrides, match):
@@ -122,13 +125,18 @@ def test_bad_config_raises(bullet_recipe, bullet_cfg, overrides, match):
         bullet_recipe.run(bullet_cfg(*overrides))
 
 
+@pytest.mark.parametrize("override", ["policy=greedy", "logger.backend=mlflow"])
+def test_schema_rejects_at_composition(bullet_cfg, override):
+    with pytest.raises(ConfigCompositionException):
+        bullet_cfg(override)
+
+
 def test_run_without_model_or_checkpoint(bullet_recipe, bullet_cfg, tmp_path):
     empty = tmp_path / "empty_run"
     empty.mkdir()
-    with pytest.raises(ConfigError, match=r"has no model\.pt"):
-        bullet_recipe.run(bullet_cfg("policy=model", f"run_dir={empty}"))
-    with pytest.raises(ConfigError, match=r"has no checkpoint/"):
-        bullet_recipe.run(bullet_cfg("policy=checkpoint", f"run_dir={empty}"))
+    for policy, missing in (("model", "model.pt"), ("best", "best_policy"), ("checkpoint", "checkpoint")):
+        with pytest.raises(ConfigError, match=rf"has no {missing} for policy={policy}"):
+            bullet_recipe.run(bullet_cfg(f"policy={policy}", f"run_dir={empty}"))
 
 
 def test_violations_end_episodes_and_are_counted(bullet_recipe, bullet_cfg, monkeypatch):

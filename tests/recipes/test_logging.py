@@ -32,6 +32,27 @@ def test_offline_wandb_run_folder(recipe, make_cfg, tmp_path, monkeypatch):
     assert len(list(media.glob("*.png"))) == 2
 
 
+def test_resumed_offline_wandb_run_is_one_run(recipe, make_cfg, tmp_path, monkeypatch):
+    # W&B cannot resume an offline run: the resumed run replaces the folder with one of the same id that
+    # replays the checkpoint's record first, so `wandb sync` uploads one run with the whole history.
+    monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.setenv("NETRC", str(tmp_path / "no-netrc"))
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    recipe.train(make_cfg("task2_static_q", "logger.backend=wandb"))
+    (first,) = (tmp_path / "run" / "logs" / "wandb").glob("offline-run-*/run-*.wandb")
+    wait_for_exit(first)
+    metrics = recipe.train(
+        make_cfg("task2_static_q", "logger.backend=wandb", "resume=true", "collector.total_frames=512")
+    )
+    (resumed,) = (tmp_path / "run" / "logs" / "wandb").glob("offline-run-*/run-*.wandb")
+    wait_for_exit(resumed)
+    assert resumed.name == first.name  # run-<id>.wandb: the same run id
+    logged = history(resumed)
+    assert logged["eval/step"] == [128, 256, 384, 512] and logged["train/step"] == [128, 256, 384, 512]
+    assert logged["eval/ratio_to_oracle"] == pytest.approx([e["ratio_to_oracle"] for e in metrics["evaluations"]])
+
+
 def test_csv_logger(recipe, make_cfg, tmp_path):
     metrics = recipe.train(make_cfg("goal_mlp", "logger.backend=csv"))
     scalars = tmp_path / "run" / "logs" / "goal_mlp-seed0" / "scalars"

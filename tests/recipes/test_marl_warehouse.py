@@ -9,11 +9,11 @@ import sys
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from hydra.errors import ConfigCompositionException
 
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import JointOracle
-from torchrl_ltl.training import load_checkpoint
+from torchrl_ltl.training import RunCheckpoint
 
 from .conftest import CONFIG_DIR, RECIPES
 from .wandb_records import artifacts, config_keys, history, wait_for_exit
@@ -64,13 +64,14 @@ def make_cfg(tmp_path):
     return make
 
 
-def _checkpoint(tmp_path):
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(1024))
-    return load_checkpoint(tmp_path / "run" / "checkpoint", buffer), len(buffer)
+def _learners(tmp_path) -> tuple[int, list[dict]]:
+    checkpoint = RunCheckpoint.newest_usable(tmp_path / "run")
+    frames = RunCheckpoint.read(checkpoint, "progress")["frames"]
+    return frames, RunCheckpoint.read(checkpoint, "learners")["learners"]
 
 
-def _adam_steps(state: dict) -> list[set[int]]:
-    return [{int(s["step"]) for s in opt["state"].values()} for opt in state["optimizers"]]
+def _adam_steps(learners: list[dict]) -> list[set[int]]:
+    return [{int(s["step"]) for s in learner["optimizer"]["state"].values()} for learner in learners]
 
 
 def test_smoke_run(marl, make_cfg, tmp_path):
@@ -94,20 +95,19 @@ def test_smoke_run(marl, make_cfg, tmp_path):
 
 def test_resume_continues_both_agents(marl, make_cfg, tmp_path):
     first = marl.train(make_cfg("checkpoint.interval_frames=128"))
-    state, stored = _checkpoint(tmp_path)
-    assert state["progress"]["frames"] == 256 and stored == 256
-    assert _adam_steps(state) == [{4}, {4}] and len(state["losses"]) == 2
+    frames, learners = _learners(tmp_path)
+    assert frames == 256 and _adam_steps(learners) == [{4}, {4}] and len(learners) == 2
 
     resumed = marl.train(make_cfg("checkpoint.interval_frames=128", "resume=true", "collector.total_frames=512"))
-    state, stored = _checkpoint(tmp_path)
-    assert resumed["frames"] == state["progress"]["frames"] == 512 and stored == 512  # 256 old + 256 new frames
-    assert _adam_steps(state) == [{8}, {8}]  # both optimisers went on from 4 steps
+    frames, learners = _learners(tmp_path)
+    assert resumed["frames"] == frames == 512
+    assert _adam_steps(learners) == [{8}, {8}]  # both optimisers went on from 4 steps
     assert [e["frames"] for e in resumed["evaluations"]] == [128, 256, 384, 512]
     assert resumed["episode_rewards"][: len(first["episode_rewards"])] == first["episode_rewards"]
     actors = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actors"]
-    for actor, loss in zip(actors, state["losses"], strict=True):  # the saved models are the trained networks
+    for actor, learner in zip(actors, learners, strict=True):  # the saved models are the trained networks
         for key, value in actor.items():
-            assert torch.equal(value, loss[f"value_network_params.{key}"]), key
+            assert torch.equal(value, learner["loss"][f"value_network_params.{key}"]), key
 
     with pytest.raises(ConfigError, match="resume=false but .* holds a checkpoint; pass resume=true"):
         marl.train(make_cfg())
@@ -161,20 +161,28 @@ def test_no_message_ablation(marl, make_cfg, tmp_path):
 @pytest.mark.parametrize(
     ("overrides", "match"),
     [
-        (["+env.windows=3"], r"unknown config key 'env\.windows'"),
+        (["+env.windows=3"], r"Key 'windows' not in 'WarehouseEnvConfig' \(full key: env\.windows\)"),
         (["collector.frames_per_batch=100"], r"collector\.frames_per_batch=100 is not a multiple of env\.num_envs=8"),
         (["loss.gamma=1.0"], r"loss\.gamma=1\.0: expected a number in \(0, 1\)"),
+        (["loss.gamma=null"], r"loss\.gamma=null: the warehouse has no paper setting"),
         (["env.move_success=1.5"], r"env\.move_success=1\.5"),
         (["exploration.eps_init=0.01"], r"exploration\.eps_end=0\.05 exceeds exploration\.eps_init=0\.01"),
-        (["network.mlp_cells=[32,0]"], r"network\.mlp_cells=.*positive layer widths"),
-        (["network.history_encoding=bag"], r"network\.history_encoding='bag'"),
+        (["network.mlp_cells=[32,0]"], r"network\.mlp_cells=\[32, 0\]: expected an integer in \[1, inf\) for each"),
         (["outputs.path_steps=33"], r"outputs\.path_steps=33 exceeds env\.max_steps=32"),
         (["buffer.batch_size=4096"], r"buffer\.batch_size=4096 exceeds buffer\.size=1024"),
-        (["logger.backend=tensorboard"], r"logger\.backend='tensorboard': expected one of"),
         (["env.task=''"], r"env\.task='': expected null"),
-        (["env.task='GF(a & F b)'"], r"reward_mode='redesign' never pays on this automaton"),
+        (
+            ["env.task='GF(a & F b)'", "env.reward_mode=redesign"],
+            r"reward_mode='redesign' never pays on this automaton",
+        ),
     ],
 )
 def test_bad_config_raises_config_error(marl, make_cfg, overrides, match):
     with pytest.raises(ConfigError, match=match):
         marl.train(make_cfg(*overrides))
+
+
+@pytest.mark.parametrize("override", ["network.history_encoding=bag", "logger.backend=tensorboard", "env.num_envs=x"])
+def test_schema_rejects_at_composition(make_cfg, override):
+    with pytest.raises(ConfigCompositionException):
+        make_cfg(override)

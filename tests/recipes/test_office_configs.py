@@ -6,8 +6,10 @@ import json
 
 import pytest
 import torch
+from hydra.errors import ConfigCompositionException
 
 from torchrl_ltl.errors import ConfigError
+from torchrl_ltl.training import DQNConfig, load_config, make_task_env, task_world
 
 from .conftest import OFFICE_EXPERIMENTS
 
@@ -39,12 +41,13 @@ def test_office_experiment_runs(recipe, make_cfg, experiment, tmp_path):
     assert (run / "reward_curve.png").stat().st_size > 10_000 and not (run / "path.png").exists()
 
     # The actor was built on the office's observation features and the paper's settings.
-    model, paper, ldgba = recipe.build_world_and_task(cfg)
+    config = load_config(cfg, DQNConfig)
+    model, paper, ldgba = task_world(config.env)
     assert (paper.max_steps, paper.gamma, model.num_features) == (300, 0.99, FEATURES[setting])
     saved = torch.load(run / "model.pt", weights_only=False)["actor"]
     observation_lstm = [v for k, v in saved.items() if k.endswith("weight_ih_l0")]
     assert FEATURES[setting] in {w.shape[1] for w in observation_lstm}
-    env = recipe.make_env(cfg, model, ldgba, num_envs=2, max_steps=300, seed=0)
+    env = make_task_env(config.env, model, ldgba, num_envs=2, max_steps=300, seed=0)
     td = env.reset()
     assert td["observation_window"].shape == (2, 5, FEATURES[setting])
     assert td["q_history"].shape == (2, cfg.env.history_size)
@@ -55,14 +58,18 @@ def test_office_experiment_runs(recipe, make_cfg, experiment, tmp_path):
 @pytest.mark.parametrize(
     ("overrides", "match"),
     [
-        (["env.observation_setting=null"], r"env\.observation_setting=None with env\.world='office'"),
-        (["env.observation_setting=two_direction"], r"env\.observation_setting='two_direction': expected one of"),
+        (["env.observation_setting=null"], r"env\.observation_setting=None with env\.world=office"),
         (["env.task=GF a"], r"env\.task='GF a' with env\.world=office: expected one of \['task1', 'task2'\]"),
-        (["env.automaton=authors"], r"env\.automaton='authors' with env\.world=office"),
-        (["env.world=task"], r"env\.observation_setting='four_direction' with env\.world='task'"),
-        (["env.world=offices"], r"env\.world='offices': expected one of"),
+        (["env.automaton=authors"], r"env\.automaton=authors with env\.world=office"),
+        (["env.world=task"], r"env\.observation_setting=four_direction with env\.world=task"),
     ],
 )
 def test_bad_office_config_names_its_key(recipe, make_cfg, overrides, match):
     with pytest.raises(ConfigError, match=match):
         recipe.train(make_cfg("office_task1_4dir", *overrides))
+
+
+@pytest.mark.parametrize("override", ["env.observation_setting=two_direction", "env.world=offices"])
+def test_office_choices_are_the_schemas(make_cfg, override):
+    with pytest.raises(ConfigCompositionException):
+        make_cfg("office_task1_4dir", override)

@@ -1,57 +1,160 @@
-"""Checkpoints: a resumed run continues the counters, replay buffer, optimiser and networks of the first."""
+"""Checkpoints on torchrl.checkpoint: a resumed run continues the counters, replay buffer, optimiser, networks and
+logs of the first; SIGTERM saves before exit; damaged checkpoints are named and fall back; changed settings are
+applied or refused, never half-applied."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
 import pytest
 import torch
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from torchrl_ltl.errors import ConfigError
-from torchrl_ltl.training import load_checkpoint
+from torchrl_ltl.training import RunCheckpoint
+
+from .conftest import RECIPES, SMOKE
 
 
-def _adam_steps(state: dict) -> set[int]:
-    return {int(s["step"]) for s in state["optimizer"]["state"].values()}
+def _newest(run_dir):
+    return RunCheckpoint.newest_usable(run_dir)
 
 
-def _checkpoint(tmp_path):
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(1024))
-    return load_checkpoint(tmp_path / "run" / "checkpoint", buffer), len(buffer)
+def _stored_rows(checkpoint) -> int:
+    (folder,) = (checkpoint / "components").glob("*-replay_buffer")
+    with np.load(folder / "rows.npz") as rows:
+        return len(rows[rows.files[0]])
+
+
+def _adam_steps(checkpoint) -> set[int]:
+    learner = RunCheckpoint.read(checkpoint, "learners")["learners"][0]
+    return {int(s["step"]) for s in learner["optimizer"]["state"].values()}
 
 
 def test_resume_continues_from_checkpoint(recipe, make_cfg, tmp_path):
+    run_dir = tmp_path / "run"
     first = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128"))
-    state, stored = _checkpoint(tmp_path)
-    assert state["progress"]["frames"] == 256 and stored == 256
-    assert _adam_steps(state) == {first["updates"]} == {4}
+    checkpoint = _newest(run_dir)
+    assert RunCheckpoint.read(checkpoint, "progress")["frames"] == 256 and _stored_rows(checkpoint) == 256
+    assert _adam_steps(checkpoint) == {first["updates"]} == {4}
 
-    # Interrupted here; the same command with resume=true and a longer run goes on where it stopped.
+    # The same command with resume=true and a longer run goes on where it stopped.
     resumed = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128", "resume=true",
                                     "collector.total_frames=512"))  # fmt: skip
-    state, stored = _checkpoint(tmp_path)
-    assert resumed["frames"] == state["progress"]["frames"] == 512 and stored == 512  # 256 old + 256 new frames
-    assert _adam_steps(state) == {resumed["updates"]} == {8}  # the optimiser went on from 4 steps
+    checkpoint = _newest(run_dir)
+    assert resumed["frames"] == RunCheckpoint.read(checkpoint, "progress")["frames"] == 512
+    assert _stored_rows(checkpoint) == 512  # 256 old + 256 new frames
+    assert _adam_steps(checkpoint) == {resumed["updates"]} == {8}  # the optimiser went on from 4 steps
     assert [e["frames"] for e in resumed["evaluations"]] == [128, 256, 384, 512]
     assert resumed["episode_returns"][: len(first["episode_returns"])] == first["episode_returns"]
     assert resumed["train_seconds"] > first["train_seconds"]
+    # keep_last=2: the two newest checkpoints stay, the older ones are pruned.
+    assert _names(run_dir) == ["checkpoint-000000000384", "checkpoint-000000000512"]
 
 
-def test_resume_restores_networks(recipe, make_cfg, tmp_path):
-    recipe.train(make_cfg("task2_static_label", "checkpoint.interval_frames=128"))
-    state, _ = _checkpoint(tmp_path)
+def _names(run_dir) -> list[str]:
+    return sorted(p.name for p in (run_dir / "checkpoint").iterdir())
+
+
+def test_resume_restores_networks_and_keeps_the_best_policy(recipe, make_cfg, tmp_path):
+    run_dir = tmp_path / "run"
+    first = recipe.train(make_cfg("task2_static_label"))
     # Nothing left to collect: the resumed run only restores, evaluates and saves the model.
-    again = recipe.train(make_cfg("task2_static_label", "checkpoint.interval_frames=128", "resume=true"))
-    assert again["frames"] == 256 and again["updates"] == 4
-    actor = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
-    # The saved model is the checkpoint's trained online network (4 updates away from the seeded init).
+    again = recipe.train(make_cfg("task2_static_label", "resume=true"))
+    assert again["frames"] == 256 and again["updates"] == 4 and again["best"] == first["best"]
+    actor = torch.load(run_dir / "model.pt", weights_only=False)["actor"]
+    loss = RunCheckpoint.read(_newest(run_dir), "learners")["learners"][0]["loss"]
     assert len(actor) > 10
-    for key, value in actor.items():
-        assert torch.equal(value, state["loss"][f"value_network_params.{key}"]), key
+    for key, value in actor.items():  # model.pt is the checkpoint's trained online network
+        assert torch.equal(value, loss[f"value_network_params.{key}"]), key
+    best = first["best"]
+    assert best["ratio_to_oracle"] == max(e["ratio_to_oracle"] for e in first["evaluations"])
+    assert (run_dir / "best_policy" / "manifest.json").is_file()
 
 
 def test_resume_guards(recipe, make_cfg):
     with pytest.raises(ConfigError, match="resume=true but there is no checkpoint"):
         recipe.train(make_cfg("goal_lstm", "resume=true"))
-    recipe.train(make_cfg("goal_lstm", "checkpoint.interval_frames=256"))
+    recipe.train(make_cfg("goal_lstm"))
     with pytest.raises(ConfigError, match="resume=false but .* holds a checkpoint; pass resume=true"):
         recipe.train(make_cfg("goal_lstm"))
+
+
+def test_changed_settings_on_resume_are_applied_or_refused(recipe, make_cfg, tmp_path, capsys):
+    recipe.train(make_cfg("task2_static_q"))
+    changed = ["resume=true", "env.num_envs=16", "network.dual_lstm.observation_hidden=7"]
+    with pytest.raises(ConfigError, match=r"env\.num_envs: 8 -> 16.*network\.dual_lstm\.observation_hidden: 20 -> 7"):
+        recipe.train(make_cfg("task2_static_q", *changed))
+    # A new learning rate is applied to the restored optimiser, not only recorded.
+    metrics = recipe.train(make_cfg("task2_static_q", "resume=true", "optim.lr=0.5", "collector.total_frames=384"))
+    assert "optim.lr: 0.001 -> 0.5" in capsys.readouterr().out
+    learner = RunCheckpoint.read(_newest(tmp_path / "run"), "learners")["learners"][0]
+    assert [g["lr"] for g in learner["optimizer"]["param_groups"]] == [0.5] and metrics["config"]["optim"]["lr"] == 0.5
+
+
+def test_damaged_checkpoint_falls_back_or_names_the_file(recipe, make_cfg, tmp_path):
+    run_dir = tmp_path / "run"
+    recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128"))
+    newest, previous = sorted((run_dir / "checkpoint").iterdir(), reverse=True)
+    (learners,) = (newest / "components").glob("*-learners/state.pt")
+    learners.write_bytes(learners.read_bytes()[:100])  # truncated, as by a full disk
+    with pytest.warns(UserWarning, match=rf"{learners}.*does not read back.*resuming from the previous checkpoint"):
+        resumed = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128", "resume=true",
+                                        "collector.total_frames=384"))  # fmt: skip
+    assert previous.name == "checkpoint-000000000128"
+    assert [e["frames"] for e in resumed["evaluations"]] == [128, 256, 384] and resumed["frames"] == 384
+    assert _names(run_dir) == ["checkpoint-000000000256", "checkpoint-000000000384"]  # 256 written anew, whole
+
+    for checkpoint in (run_dir / "checkpoint").iterdir():  # now every checkpoint is damaged
+        for rows in (checkpoint / "components").glob("*-replay_buffer/rows.npz"):
+            rows.write_bytes(rows.read_bytes()[: len(rows.read_bytes()) // 2])
+    with pytest.raises(ConfigError, match=r"rows\.npz does not read back.*No usable checkpoint is left: delete"):
+        recipe.train(make_cfg("task2_static_q", "resume=true", "collector.total_frames=512"))
+
+
+def test_a_short_run_folder_is_small(recipe, make_cfg, tmp_path):
+    # 20,480 frames into a 500,000-frame buffer: only the filled rows are saved, compressed.
+    recipe.train(make_cfg("task2_static_q", "collector.total_frames=20480", "collector.frames_per_batch=2048",
+                          "buffer.size=500000", "eval.interval_frames=20480"))  # fmt: skip
+    size = sum(f.stat().st_size for f in (tmp_path / "run").rglob("*") if f.is_file())
+    assert size < 5_000_000, size
+
+
+@pytest.mark.slow
+def test_sigterm_saves_and_resume_continues_the_log(tmp_path):
+    """Kill a real run with SIGTERM mid-training, resume it: the CSV scalars continue without a gap or a duplicate."""
+    run_dir = tmp_path / "run"
+    mine = {"logger.backend": "csv", "logger.interval_frames": 1024, "checkpoint.interval_frames": "null",
+            "eval.interval_frames": 50_000, "run_dir": run_dir}  # fmt: skip
+    base = [o for o in SMOKE if o.split("=")[0] not in (*mine, "collector.total_frames")]
+    base += [f"{key}={value}" for key, value in mine.items()]
+    command = [sys.executable, str(RECIPES / "dqn.py"), "--config-name", "task2_static_q", *base]
+    env = dict(os.environ, WANDB_SILENT="true")
+    process = subprocess.Popen(
+        [*command, "collector.total_frames=200000"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    epsilon = run_dir / "logs" / "task2_static_q-seed0" / "scalars" / "train" / "epsilon.csv"
+    deadline = time.monotonic() + 120
+    while not (epsilon.is_file() and len(epsilon.read_text().splitlines()) >= 3):
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()[0]
+        time.sleep(0.2)
+    process.send_signal(signal.SIGTERM)
+    out, _ = process.communicate(timeout=120)
+    assert process.returncode == 128 + signal.SIGTERM, out
+    assert "SIGTERM: stopped at" in out and "continue with resume=true" in out
+    stopped = RunCheckpoint.read(_newest(run_dir), "progress")["frames"]
+    assert 0 < stopped < 200_000
+
+    resumed = [*command, "resume=true", f"collector.total_frames={stopped + 4096}"]
+    done = subprocess.run(resumed, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    steps = [int(line.split(",")[0]) for line in epsilon.read_text().splitlines()]
+    assert steps == list(range(1024, steps[-1] + 1, 1024)) and steps[-1] >= stopped + 4096 - 1024

@@ -14,7 +14,9 @@ from .conftest import EXPERIMENTS
 def test_experiment_runs(recipe, make_cfg, experiment, tmp_path):
     cfg = make_cfg(experiment)
     metrics = recipe.train(cfg)
-    assert metrics["frames"] == 256 and metrics["updates"] == 2 * 2  # 2 batches of 128 frames, 2 updates each
+    # 2 batches of 128 frames, 2 updates each once the buffer holds 128 frames; n-step returns hold back the last
+    # n - 1 steps of each env's row, so the quickstart's 5-step buffer reaches 128 only after the second batch.
+    assert metrics["frames"] == 256 and metrics["updates"] == (2 * 2 if cfg.loss.n_steps == 1 else 2)
     assert [e["frames"] for e in metrics["evaluations"]] == [128, 256]
     final = metrics["final"]
     assert final["episodes"] == 4 and final["steps"] == 25

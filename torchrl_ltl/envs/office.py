@@ -25,6 +25,9 @@ __all__ = [
     "OFFICE_GYM_IDS",
     "OFFICE_STARTS",
     "OFFICE_TASKS",
+    "OFFICE_TASK_LEGS",
+    "OFFICE_TASK_REPEATS",
+    "OFFICE_VIOLATION",
     "OfficeSetting",
     "make_office_gym_env",
     "office_model",
@@ -40,6 +43,14 @@ OFFICE_TASKS: Mapping[str, str] = MappingProxyType(
         "task2": "(!(a | c) U Print) & (!Sply U (a | c)) & F Sply & G !S",
     }
 )
+
+#: The legs of one round of each task, in order: a leg is done on reaching any of its rooms. Task 1 repeats its
+#: round (``GF``); Task 2 is done after one (then it only has to stay out of ``S``, the violation of both).
+OFFICE_TASK_LEGS: Mapping[str, tuple[tuple[str, ...], ...]] = MappingProxyType(
+    {"task1": (("Print",), ("a", "c")), "task2": (("Print",), ("a", "c"), ("Sply",))}
+)
+OFFICE_TASK_REPEATS: Mapping[str, bool] = MappingProxyType({"task1": True, "task2": False})
+OFFICE_VIOLATION = "S"
 
 #: Start cell of each task: office ``b`` for Task 1 ("after leaving the initial state, office `b'"),
 #: the hallway cell in front of office ``d``'s door for Task 2 ("The TurtleBot starts outside office `d'").

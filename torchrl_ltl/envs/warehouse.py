@@ -39,6 +39,7 @@ __all__ = [
     "WAREHOUSE_ACTIONS",
     "WAREHOUSE_LEGEND",
     "WAREHOUSE_MAP",
+    "WAREHOUSE_EPISODES",
     "WAREHOUSE_MAX_STEPS",
     "WAREHOUSE_TASK",
     "Warehouse",
@@ -75,8 +76,9 @@ WAREHOUSE_LEGEND = MappingProxyType(
 
 #: The team task each agent carries out (the paper's φ = □◇(a ∧ ◇b)).
 WAREHOUSE_TASK = "GF(a & F b)"
-#: The paper's episode length in the warehouse (joint steps).
+#: The paper's episode length in the warehouse (joint steps) and its number of training episodes.
 WAREHOUSE_MAX_STEPS = 300
+WAREHOUSE_EPISODES = 30_000
 
 
 class Warehouse:

@@ -193,8 +193,8 @@ def plot_grid_path(grid, path: GridPath, *, title: str | None = None, jitter: fl
         >>> grid = paper_gridworld("task").metadata["grid"]
         >>> path = GridPath(states=[0, 1, 2], q=[0, 1, 1], visited=None, epsilon=[False, False], reward=10.0)
         >>> fig = plot_grid_path(grid, path)
-        >>> sorted(text.get_text() for text in fig.axes[0].get_legend().get_texts())
-        ['q0', 'q1']
+        >>> [text.get_text() for text in fig.axes[0].get_legend().get_texts()]
+        ['q0', 'q1', 'start', 'end']
     """
     rows, cols = grid.shape
     fig = Figure(figsize=(5.5, 5.5), constrained_layout=True)
@@ -230,10 +230,11 @@ def plot_grid_path(grid, path: GridPath, *, title: str | None = None, jitter: fl
         colour = f"C{order.index(keys[t]) % 10}"
         (line,) = ax.plot(points[t : t + 2, 1], points[t : t + 2, 0], color=colour, lw=1.2, alpha=0.8)
         handles.setdefault(keys[t], line)
-    ax.plot(points[0, 1], points[0, 0], marker="*", ms=14, color="k", ls="none")
-    ax.plot(points[-1, 1], points[-1, 0], marker="x", ms=10, mew=2, color="k", ls="none")
+    (start,) = ax.plot(points[0, 1], points[0, 0], marker="*", ms=14, color="k", ls="none")
+    (end,) = ax.plot(points[-1, 1], points[-1, 0], marker="x", ms=10, mew=2, color="k", ls="none")
     shown = [key for key in order if key in handles]
-    ax.legend([handles[k] for k in shown], [names[k] for k in shown], fontsize=8, loc="upper left",
-              bbox_to_anchor=(1.01, 1.0), title="automaton state")  # fmt: skip
+    title = "automaton state" if all(k[1] is None for k in shown) else "automaton state,\nacceptance sets visited"
+    ax.legend([*(handles[k] for k in shown), start, end], [*(names[k] for k in shown), "start", "end"], fontsize=8,
+              loc="upper left", bbox_to_anchor=(1.01, 1.0), title=title)  # fmt: skip
     ax.set_title(title or f"greedy episode, {len(path.states) - 1} steps, reward {path.reward:,.0f}")
     return fig

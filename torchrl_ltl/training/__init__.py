@@ -1,36 +1,113 @@
-"""Reusable pieces of the training recipes: config checks, ε schedules, loggers, checkpoints.
+"""The experiment layer under the recipes: typed configs, builders, the one training loop, checkpoints, loggers.
 
-The recipes under ``recipes/`` (DQN on the grid worlds, the office and the warehouse) are scripts one
-reads top to bottom; what they share lives here. Figures are in :mod:`torchrl_ltl.evaluation.plots`.
+A recipe (``recipes/*.py``) reads top to bottom: :func:`load_config` turns the composed Hydra config into a
+checked :class:`DQNConfig` / :class:`WarehouseConfig`; :func:`start_run` sets threads, seeds and the run
+folder (and finds the checkpoint to resume from); the builders make the world, envs, replay buffer,
+collector and :class:`DQNLearner`; :class:`Trainer` runs the loop (logging through :class:`RunLogger`,
+checkpoints on ``torchrl.checkpoint`` through :class:`RunCheckpoint`, the best evaluated policy kept).
+Importing this package registers the recipes' schemas in Hydra's ConfigStore.
 """
 
 from __future__ import annotations
 
-from .checkpoint import has_checkpoint, load_checkpoint, save_checkpoint
-from .config import check_bool, check_choice, check_float, check_int, check_known_keys, lookup
+from .builders import annealing_frames, make_collector, make_replay_buffer, make_schedule
+from .checkpoint import (
+    BEST_POLICY,
+    CHECKPOINT_DIR,
+    FilledReplayBufferAdapter,
+    RunCheckpoint,
+    load_best_policy,
+    save_best_policy,
+)
+from .commands import reproduce_command
+from .configs import (
+    OFFICE,
+    BulletOfficeConfig,
+    CheckpointConfig,
+    CollectorConfig,
+    DQNConfig,
+    EnvConfig,
+    EvalConfig,
+    ExperimentConfig,
+    ExplorationConfig,
+    LoggerConfig,
+    LossConfig,
+    NetworkConfig,
+    OptimConfig,
+    OutputsConfig,
+    ReplayConfig,
+    WarehouseConfig,
+    WarehouseEnvConfig,
+    WarehouseNetworkConfig,
+    register_configs,
+)
 from .exploration import EPSILON_SCHEDULES, EpsilonSchedule
-from .loggers import LOGGER_BACKENDS, log_figure, log_model, make_logger, wandb_credentials_available, wandb_offline
+from .learner import DQNLearner, LearnerGroup
+from .loggers import LOGGER_BACKENDS, WANDB_MODES, RunLogger, wandb_credentials_available, wandb_offline
+from .loop import Trainer, TrainResult
+from .run import RunStart, exit_code, finish_run, report, resolve_device, start_run
 from .seeding import seed_everything
 from .threads import torch_threads
+from .validation import config_dict, load_config
+from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, warehouse_world
+
+register_configs()
 
 __all__ = [
+    "BEST_POLICY",
+    "BulletOfficeConfig",
+    "CHECKPOINT_DIR",
+    "CheckpointConfig",
+    "CollectorConfig",
+    "DQNConfig",
+    "DQNLearner",
     "EPSILON_SCHEDULES",
+    "EnvConfig",
     "EpsilonSchedule",
+    "EvalConfig",
+    "ExperimentConfig",
+    "ExplorationConfig",
+    "FilledReplayBufferAdapter",
     "LOGGER_BACKENDS",
-    "check_bool",
-    "check_choice",
-    "check_float",
-    "check_int",
-    "check_known_keys",
-    "has_checkpoint",
-    "load_checkpoint",
-    "log_figure",
-    "log_model",
-    "lookup",
-    "make_logger",
-    "save_checkpoint",
+    "LearnerGroup",
+    "LoggerConfig",
+    "LossConfig",
+    "NetworkConfig",
+    "OFFICE",
+    "OptimConfig",
+    "OutputsConfig",
+    "ReplayConfig",
+    "RunCheckpoint",
+    "RunLogger",
+    "RunStart",
+    "TrainResult",
+    "Trainer",
+    "WANDB_MODES",
+    "WarehouseConfig",
+    "WarehouseEnvConfig",
+    "WarehouseNetworkConfig",
+    "annealing_frames",
+    "config_dict",
+    "exit_code",
+    "finish_run",
+    "load_best_policy",
+    "load_config",
+    "make_collector",
+    "make_replay_buffer",
+    "make_schedule",
+    "make_task_env",
+    "make_warehouse_stack",
+    "register_configs",
+    "report",
+    "reproduce_command",
+    "resolve_device",
+    "run_length",
+    "save_best_policy",
     "seed_everything",
+    "start_run",
+    "task_world",
     "torch_threads",
     "wandb_credentials_available",
     "wandb_offline",
+    "warehouse_world",
 ]

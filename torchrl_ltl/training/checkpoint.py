@@ -1,89 +1,286 @@
-"""Checkpoints of a training run: one folder with the training state and, optionally, the replay buffer."""
+"""A training run's checkpoints, on ``torchrl.checkpoint``: rotation, damage detection, the best policy.
+
+The run folder holds ``checkpoint/checkpoint-<frames>/`` (TorchRL's :class:`~torchrl.checkpoint.Checkpoint`
+directories, the newest ``keep_last`` kept by :class:`~torchrl.checkpoint.RunCheckpointer`) and
+``best_policy/`` (the best evaluated policy). Each checkpoint is written to a staging folder and published
+by a rename, so a crash while saving leaves the previous one whole. Resuming reads the newest checkpoint
+that loads in full: a damaged one (a truncated or missing file) is named in a warning and the one before
+it is used; when none is usable the error names every damaged file and how to start fresh.
+
+Components: the config, the progress counters and histories (JSON), the learners and the global RNG state
+(``torch.save`` files, which fail loudly when truncated) and, optionally, the filled part of the replay
+buffer (:class:`FilledReplayBufferAdapter`: compressed, only the rows written so far).
+"""
 
 from __future__ import annotations
 
 import os
-import shutil
+import warnings
+import zipfile
 from collections.abc import Mapping
+from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
+from tensordict import TensorDict, is_tensor_collection
+from torchrl.checkpoint import (
+    Checkpoint,
+    CheckpointAdapter,
+    CheckpointError,
+    CheckpointRotation,
+    GlobalRNGState,
+    JSONCheckpointAdapter,
+    RunCheckpointer,
+    StateDictCheckpointAdapter,
+)
 from torchrl.data import ReplayBuffer
 
 from ..errors import ConfigError
 
-__all__ = ["has_checkpoint", "load_checkpoint", "save_checkpoint"]
+__all__ = [
+    "BEST_POLICY",
+    "CHECKPOINT_DIR",
+    "FilledReplayBufferAdapter",
+    "RunCheckpoint",
+    "load_best_policy",
+    "save_best_policy",
+]
 
-_STATE_FILE = "state.pt"
-_BUFFER_DIR = "replay_buffer"
+#: Folders of the run folder: the rotated checkpoints, and the best evaluated policy.
+CHECKPOINT_DIR = "checkpoint"
+BEST_POLICY = "best_policy"
+
+_TORCH_FILES = StateDictCheckpointAdapter(payload_format="torch")
+_LOAD_ERRORS = (CheckpointError, OSError, RuntimeError, EOFError, ValueError, KeyError, TypeError, zipfile.BadZipFile)
 
 
-def has_checkpoint(directory: str | os.PathLike) -> bool:
-    """Whether ``directory`` holds a complete checkpoint written by :func:`save_checkpoint`."""
-    return (Path(directory) / _STATE_FILE).is_file()
+class FilledReplayBufferAdapter(CheckpointAdapter):
+    """Saves the rows of a replay buffer's storage written so far, compressed, with its writer's cursor.
 
-
-def save_checkpoint(
-    directory: str | os.PathLike, state: Mapping[str, Any], replay_buffer: ReplayBuffer | None = None
-) -> Path:
-    """Write ``state`` (anything :func:`torch.save` takes) and the replay buffer to ``directory``.
-
-    The checkpoint is written beside the old one and swapped in by renames, so an interruption while
-    saving leaves the previous checkpoint intact.
-
-    Args:
-        directory: the checkpoint folder (created; replaced if it exists).
-        state: counters, ``state_dict()`` of modules and optimisers, RNG states...
-        replay_buffer: saved with :meth:`~torchrl.data.ReplayBuffer.dumps` (storage, writer cursor,
-            sampler) when given.
-
-    Returns:
-        The checkpoint folder.
+    TorchRL's ``ReplayBuffer.dumps`` writes the storage at full capacity (a 500,000-frame buffer is hundreds
+    of MB after a few thousand frames); this writes the filled part only, as ``numpy.savez_compressed`` (the
+    recipes' observations are 0/1 features, which deflate well), and checks on load that every array is
+    whole. Works for one-dimensional storages and for ``ndim=2`` ones (``[time, env]``, the n-step buffer).
 
     Examples:
         >>> import tempfile, torch
-        >>> from tensordict import TensorDict
+        >>> from pathlib import Path
+        >>> from tensordict import TensorDict, is_tensor_collection
         >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-        >>> rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10))
+        >>> rb = TensorDictReplayBuffer(storage=LazyTensorStorage(1000))
         >>> _ = rb.extend(TensorDict({"x": torch.arange(4.0)}, [4]))
-        >>> folder = save_checkpoint(tempfile.mkdtemp() + "/ckpt", {"frames": 4}, rb)
-        >>> restored = TensorDictReplayBuffer(storage=LazyTensorStorage(10))
-        >>> load_checkpoint(folder, restored)["frames"], len(restored)
-        (4, 4)
+        >>> folder = Path(tempfile.mkdtemp())
+        >>> FilledReplayBufferAdapter().save(rb, folder, args=(), kwargs={})
+        >>> restored = TensorDictReplayBuffer(storage=LazyTensorStorage(1000))
+        >>> FilledReplayBufferAdapter().load(restored, folder, map_location=None, tensor_load_kwargs={}, args=(),
+        ...                                  kwargs={})
+        >>> len(restored), restored.storage.get(slice(0, 4))["x"].tolist()
+        (4, [0.0, 1.0, 2.0, 3.0])
     """
-    directory = Path(directory)
-    directory.parent.mkdir(parents=True, exist_ok=True)
-    fresh = directory.with_name(directory.name + ".tmp")
-    stale = directory.with_name(directory.name + ".old")
-    for path in (fresh, stale):
-        shutil.rmtree(path, ignore_errors=True)
-    fresh.mkdir()
-    if replay_buffer is not None:
-        replay_buffer.dumps(fresh / _BUFFER_DIR)
-    torch.save(dict(state), fresh / _STATE_FILE)  # last: its presence marks a complete checkpoint
-    if directory.exists():
-        directory.rename(stale)
-    fresh.rename(directory)
-    shutil.rmtree(stale, ignore_errors=True)
-    return directory
+
+    adapter_id = "torchrl_ltl.filled_replay_buffer"
+    data_file = "rows.npz"
+    state_file = "cursor.pt"
+
+    def save(self, component: ReplayBuffer, path: Path, *, args, kwargs) -> None:
+        path.mkdir(parents=True, exist_ok=True)
+        storage = component.storage
+        filled = storage.shape[0] if len(storage) else 0  # along the storage's first dim (time, for ndim=2)
+        arrays, nested = {}, {}
+        if filled:
+            data = storage.get(slice(0, filled))
+            arrays = {_path(key): value.cpu().numpy() for key, value in data.items(True, True)}
+            # Nested tensordicts may have more batch dims than the storage (the agents' [N, agents] entries).
+            nested = {
+                _path(key): list(value.batch_size) for key, value in data.items(True) if is_tensor_collection(value)
+            }
+        np.savez_compressed(path / self.data_file, **arrays)
+        state = {"writer": component.writer.state_dict(), "filled": filled, "nested": nested}
+        torch.save(state, path / self.state_file)
+
+    def load(self, component: ReplayBuffer, path: Path, *, map_location, tensor_load_kwargs, args, kwargs) -> None:
+        state = torch.load(path / self.state_file, weights_only=True)
+        with np.load(path / self.data_file) as npz:
+            bad = npz.zip.testzip()  # CRC of every member: a damaged file fails here, not as zeros later
+            if bad is not None:
+                raise CheckpointError(f"{path / self.data_file}: member {bad} is damaged")
+            arrays = {key: torch.from_numpy(npz[key]) for key in npz.files}
+        if state["filled"]:
+            shape = next(iter(arrays.values())).shape[: component.storage.ndim]
+            data = TensorDict({tuple(key.split("/")): value for key, value in arrays.items()}, batch_size=shape)
+            for key in sorted(state["nested"], key=lambda k: k.count("/")):  # parents first
+                path, batch_size = tuple(key.split("/")), torch.Size(state["nested"][key])
+                if data.get(path, None) is None:  # a nested tensordict without leaves
+                    data.set(path, TensorDict({}, batch_size=batch_size))
+                data.get(path).batch_size = batch_size
+            component.storage.set(slice(0, state["filled"]), data.to(component.storage.device))
+        component.writer.load_state_dict(state["writer"])
 
 
-def load_checkpoint(directory: str | os.PathLike, replay_buffer: ReplayBuffer | None = None) -> dict[str, Any]:
-    """Read a checkpoint written by :func:`save_checkpoint`; fills ``replay_buffer`` if given.
+def _path(key: str | tuple[str, ...]) -> str:
+    return key if isinstance(key, str) else "/".join(key)
+
+
+class RunCheckpoint:
+    """The checkpoints of one training run (``<run_dir>/checkpoint``), on ``torchrl.checkpoint``.
+
+    Args:
+        run_dir: the run folder.
+        components: what to save: JSON-able values (config, counters, histories: restored in place when
+            they are dicts or lists) and objects with ``state_dict`` / ``load_state_dict`` (learners, RNG).
+        replay_buffer: saved with :class:`FilledReplayBufferAdapter` when given.
+        keep_last: checkpoints kept.
+        resume_from: the checkpoint :meth:`restore` loads (see :meth:`newest_usable`).
+
+    Examples:
+        >>> import tempfile, torch
+        >>> run_dir = tempfile.mkdtemp()
+        >>> progress, net = {"frames": 0}, torch.nn.Linear(2, 1)
+        >>> run = RunCheckpoint(run_dir, components={"progress": progress, "net": net})
+        >>> progress["frames"] = 512
+        >>> path = run.save(step=512)
+        >>> progress["frames"] = 0
+        >>> newest = RunCheckpoint.newest_usable(run_dir)
+        >>> RunCheckpoint(run_dir, components={"progress": progress, "net": net}, resume_from=newest).restore()
+        >>> newest.name, progress["frames"]
+        ('checkpoint-000000000512', 512)
+    """
+
+    def __init__(
+        self,
+        run_dir: str | os.PathLike,
+        *,
+        components: Mapping[str, Any],
+        replay_buffer: ReplayBuffer | None = None,
+        keep_last: int = 2,
+        resume_from: Path | None = None,
+    ) -> None:
+        self.directory = Path(run_dir) / CHECKPOINT_DIR
+        self.checkpoint = Checkpoint()
+        for name, value in components.items():
+            adapter = _TORCH_FILES if hasattr(value, "state_dict") else JSONCheckpointAdapter()
+            self.checkpoint.register(name, value, adapter=adapter)
+        self.checkpoint.register("rng", GlobalRNGState(), adapter=_TORCH_FILES)
+        if replay_buffer is not None:
+            self.checkpoint.register("replay_buffer", replay_buffer, adapter=FilledReplayBufferAdapter())
+        self.runner = RunCheckpointer(
+            self.checkpoint, directory=self.directory, interval=1, keep_last=keep_last, resume_path=resume_from
+        )
+
+    def save(self, step: int) -> Path | None:
+        """Write the checkpoint of ``step`` (frames) unless one was written at that step; prune old ones."""
+        return self.runner.save(step, force=True)
+
+    def restore(self) -> None:
+        """Load every component from ``resume_from`` (the RNG state last, so building the run draws nothing)."""
+        self.runner.restore()
+
+    @staticmethod
+    def exists(run_dir: str | os.PathLike) -> bool:
+        """Whether the run folder holds any checkpoint, usable or not."""
+        directory = Path(run_dir) / CHECKPOINT_DIR
+        return directory.is_dir() and any(p.name.startswith("checkpoint-") for p in directory.iterdir())
+
+    @staticmethod
+    def newest_usable(run_dir: str | os.PathLike, *, replay_buffer: bool = True) -> Path:
+        """The newest checkpoint of the run whose every component reads back whole.
+
+        A damaged newer checkpoint is named in a warning and skipped.
+
+        Raises:
+            ConfigError: no checkpoint, or none usable (naming each damaged file and how to start fresh).
+        """
+        directory = Path(run_dir) / CHECKPOINT_DIR
+        if not RunCheckpoint.exists(run_dir):
+            raise ConfigError(f"resume=true but there is no checkpoint in {str(directory)!r} to continue from.")
+        recognised = CheckpointRotation(directory, keep_last=1).checkpoints()
+        candidates = sorted((p for p in directory.iterdir() if p.name.startswith("checkpoint-")), reverse=True)
+        problems = []
+        for path in candidates:
+            problem = "its manifest is damaged" if path not in recognised else _damage(path, replay_buffer)
+            if problem is None:
+                if problems:
+                    warnings.warn(
+                        f"{'; '.join(problems)}; resuming from the previous checkpoint {path} instead.", stacklevel=2
+                    )
+                return path
+            problems.append(f"checkpoint {path} is damaged ({problem})")
+        raise ConfigError(
+            f"{'; '.join(problems)}. No usable checkpoint is left: delete {str(directory)!r} to start the run afresh "
+            "(or run with resume=false and another run_dir)."
+        )
+
+    @staticmethod
+    def read_manifest(path: Path) -> dict[str, Any]:
+        """The manifest of the checkpoint at ``path`` (its components, metadata, versions)."""
+        return Checkpoint.manifest(path)
+
+    @staticmethod
+    def read(path: Path, component: str) -> Any:
+        """One stored JSON or state-dict component of the checkpoint at ``path`` (no live object needed)."""
+        return Checkpoint.read_component(path, component)
+
+
+def save_best_policy(run_dir: str | os.PathLike, policy: torch.nn.Module, evaluation: Mapping[str, Any]) -> Path:
+    """Write ``policy``'s weights and the evaluation that made it the best to ``<run_dir>/best_policy``."""
+    best = Checkpoint()
+    best.register("policy", policy, adapter=_TORCH_FILES)
+    best.register("evaluation", dict(evaluation), adapter=JSONCheckpointAdapter())
+    return best.save(Path(run_dir) / BEST_POLICY)
+
+
+def load_best_policy(run_dir: str | os.PathLike, policy: torch.nn.Module) -> dict[str, Any]:
+    """Load the best evaluated weights of a run into ``policy``; returns the evaluation that chose them.
 
     Raises:
-        ConfigError: no checkpoint in ``directory``, or a buffer is requested but was not saved.
+        ConfigError: the run has no best policy (it never evaluated), or it is damaged.
     """
-    directory = Path(directory)
-    if not has_checkpoint(directory):
-        raise ConfigError(f"no checkpoint in {str(directory)!r} (missing {_STATE_FILE}); nothing to resume from.")
-    state = torch.load(directory / _STATE_FILE, weights_only=False)  # our own file: counters, RNG, configs
-    if replay_buffer is not None:
-        if not (directory / _BUFFER_DIR).is_dir():
-            raise ConfigError(
-                f"the checkpoint in {str(directory)!r} has no replay buffer (saved with the buffer left out); "
-                "resume with an empty buffer by turning checkpoint.replay_buffer off."
-            )
-        replay_buffer.loads(directory / _BUFFER_DIR)
-    return state
+    path = Path(run_dir) / BEST_POLICY
+    if not Checkpoint.is_checkpoint(path):
+        raise ConfigError(f"{str(path)!r} holds no best policy: the run has not finished an evaluation yet.")
+    evaluation: dict[str, Any] = {}
+    best = Checkpoint()
+    best.register("policy", policy, adapter=_TORCH_FILES)
+    best.register("evaluation", evaluation, adapter=JSONCheckpointAdapter())
+    try:
+        best.load(path)
+    except _LOAD_ERRORS as error:
+        raise ConfigError(f"the best policy in {str(path)!r} is damaged ({error}).") from None
+    return evaluation
+
+
+def _damage(path: Path, replay_buffer: bool) -> str | None:
+    """What is wrong with a checkpoint's files, or ``None`` if every component reads back."""
+    manifest = Checkpoint.manifest(path)
+    for name, record in manifest["components"].items():
+        replay = record["adapter"] == FilledReplayBufferAdapter.adapter_id
+        if replay and not replay_buffer:
+            continue  # a resume that leaves the buffer out does not read it
+        files = [path / record["path"] / f for f in record["files"]]
+        missing = [f for f in files if not f.is_file()]
+        if missing:
+            return f"{missing[0]} is missing"
+        if replay:
+            checks = [(f, partial(_check_replay_file, f)) for f in files]
+        else:
+            checks = [
+                (files[0] if len(files) == 1 else path / record["path"], partial(Checkpoint.read_component, path, name))
+            ]
+        for file, check in checks:
+            try:
+                check()
+            except _LOAD_ERRORS as error:
+                return f"{file} does not read back: {type(error).__name__}: {str(error).splitlines()[0]}"
+    return None
+
+
+def _check_replay_file(file: Path) -> None:
+    if file.suffix == ".npz":
+        with zipfile.ZipFile(file) as archive:
+            bad = archive.testzip()
+        if bad is not None:
+            raise CheckpointError(f"member {bad} is damaged")
+    else:
+        torch.load(file, weights_only=True)

@@ -18,10 +18,10 @@ from .._office_layout import (
 )
 from ._controller import ControllerGains, NavigationController
 from ._env import STAY, OfficeBulletEnv
-from ._render import OverheadCamera, draw_path, save_animation
+from ._render import OverheadCamera, draw_path, plot_office_path, save_animation
 from ._robot import TURTLEBOT_URDF, TurtleBot
 from ._scene import ROOM_COLOURS, OfficeGeometry, OfficeScene, SensorReading
-from ._torchrl import as_torchrl_env
+from ._torchrl import as_torchrl_env, bullet_product_env
 
 #: ``gymnasium.make(OFFICE_BULLET_ID, **kwargs)`` (or TorchRL's ``GymEnv``) builds an :class:`OfficeBulletEnv`.
 OFFICE_BULLET_ID = "torchrl_ltl/OfficeBullet-v0"
@@ -52,6 +52,8 @@ __all__ = [
     "TURTLEBOT_URDF",
     "TurtleBot",
     "as_torchrl_env",
+    "bullet_product_env",
     "draw_path",
+    "plot_office_path",
     "save_animation",
 ]

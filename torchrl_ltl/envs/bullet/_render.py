@@ -7,11 +7,12 @@ from collections.abc import Sequence
 
 import numpy as np
 import pybullet as p
+from matplotlib.figure import Figure
 from PIL import Image, ImageDraw
 
 from ...errors import ConfigError
 
-__all__ = ["OverheadCamera", "draw_path", "save_animation"]
+__all__ = ["OverheadCamera", "draw_path", "plot_office_path", "save_animation"]
 
 
 class OverheadCamera:
@@ -119,3 +120,47 @@ def save_animation(frames: Sequence[np.ndarray], path: str | os.PathLike, fps: f
     images = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
     images[0].save(os.fspath(path), save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
     return os.fspath(path)
+
+
+def plot_office_path(bullet, episodes, legs: Sequence[Sequence[str]], *, title: str | None = None) -> Figure:
+    """The overhead camera image with the robot's path of each episode, coloured by the leg of the task.
+
+    Args:
+        bullet: the :class:`OfficeBulletEnv` that drove (its camera, scene and layout).
+        episodes: per episode, the robot's path as segments ``(points [K, 2], leg)``, one per action.
+        legs: the task's legs (rooms of each, e.g. :data:`~torchrl_ltl.envs.OFFICE_TASK_LEGS`).
+        title: the figure's title.
+
+    A circle marks where an episode started and a square where it ended; both are in the legend.
+    """
+    names = [f"to {' or '.join(leg)}" for leg in legs] + ["task done"]
+    fig = Figure(figsize=(7.2, 5.2), constrained_layout=True)
+    ax = fig.add_subplot()
+    ax.imshow(bullet.camera.capture())
+    layout, camera = bullet.layout, bullet.camera
+    for room in layout.rooms:  # the name in the upper part of the room's cell, clear of the path
+        centre = bullet.scene.cell_centre(layout.resolve_cell(room)) + (0.0, 0.3 * bullet.scene.geometry.cell_size)
+        ax.text(*camera.to_pixels([centre])[0], room, ha="center", va="center", fontsize=11, alpha=0.7)
+    # The robot drives through cell centres: each leg is shifted a little so that legs over one route stay visible.
+    shift = camera.size / 160
+    shown = set()
+    for episode in episodes:
+        for points, leg in episode:
+            if len(points) < 2:
+                continue  # the robot did not move (a wall ahead, or the noise said stay)
+            pixels = camera.to_pixels(points) + shift * (leg - (len(legs) - 1) / 2)
+            label = None if leg in shown else names[leg]
+            shown.add(leg)
+            ax.plot(pixels[:, 0], pixels[:, 1], color=f"C{leg}", lw=2, alpha=0.85, label=label)
+        starts = [points for points, _ in episode if len(points)]
+        if starts:
+            first, last = camera.to_pixels(starts[0][:1]), camera.to_pixels(starts[-1][-1:])
+            ax.plot(*first.T, marker="o", ms=9, mfc="none", mec="k", mew=2, ls="none",
+                    label=None if "start" in shown else "episode start")  # fmt: skip
+            ax.plot(*last.T, marker="s", ms=9, mfc="none", mec="k", mew=2, ls="none",
+                    label=None if "start" in shown else "episode end")  # fmt: skip
+            shown.add("start")
+    ax.set_axis_off()
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, title="leg of the task")
+    ax.set_title(title, fontsize=10)
+    return fig

@@ -5,12 +5,12 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical, Unbounded
-from torchrl.envs import GymWrapper
+from torchrl.envs import GymWrapper, TransformedEnv
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 from ._env import OfficeBulletEnv
 
-__all__ = ["as_torchrl_env"]
+__all__ = ["as_torchrl_env", "bullet_product_env"]
 
 _INFO_KEYS = ("label", "state")
 
@@ -60,3 +60,16 @@ def as_torchrl_env(env: OfficeBulletEnv) -> GymWrapper:
     if not isinstance(env, OfficeBulletEnv):
         raise TypeError(f"as_torchrl_env wraps an OfficeBulletEnv, got {type(env).__name__}")
     return _HoldingGymWrapper(env)
+
+
+def bullet_product_env(
+    tabular_env: TransformedEnv, bullet: OfficeBulletEnv, *, seed: int | None = None
+) -> TransformedEnv:
+    """The PyBullet office behind a copy of a tabular office product env's transforms (product, window, history).
+
+    A policy trained on ``tabular_env`` (e.g. from :func:`~torchrl_ltl.envs.make_product_env` on
+    :func:`~torchrl_ltl.envs.office_model`) reads exactly the keys it was trained on, one env, unbatched.
+    """
+    env = TransformedEnv(as_torchrl_env(bullet), tabular_env.transform.clone())
+    env.set_seed(seed)
+    return env

@@ -1,0 +1,110 @@
+"""From config sections to TorchRL parts: the ε schedule, the replay buffer, the collector."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import EnvBase, MultiStepTransform
+
+from .configs import CollectorConfig, ExplorationConfig, ReplayConfig
+from .exploration import EpsilonSchedule
+
+__all__ = ["annealing_frames", "make_collector", "make_replay_buffer", "make_schedule", "warn_if_short"]
+
+
+def make_schedule(cfg: ExplorationConfig, *, total_frames: int, max_steps: int) -> EpsilonSchedule:
+    """The ε schedule of a run of ``total_frames`` frames: the linear one anneals over
+    ``annealing_fraction`` of the run unless ``annealing_frames`` is given; the exponential one decays over
+    the run's ``total_frames / max_steps`` episodes.
+
+    Examples:
+        >>> from torchrl_ltl.training import ExplorationConfig
+        >>> make_schedule(ExplorationConfig(), total_frames=300_000, max_steps=600).annealing_frames
+        60000
+    """
+    frames = annealing_frames(cfg, total_frames)
+    if cfg.schedule == "linear":
+        warn_if_short("exploration.annealing_frames", frames, total_frames, "ε never reaches exploration.eps_end")
+    return EpsilonSchedule(
+        str(cfg.schedule),
+        eps_init=cfg.eps_init,
+        eps_end=cfg.eps_end,
+        annealing_frames=frames,
+        total_episodes=max(1, total_frames // max_steps),
+        decay_rate=cfg.decay_rate,
+    )
+
+
+def annealing_frames(cfg: ExplorationConfig, total_frames: int) -> int:
+    """Frames of the linear ε annealing in a run of ``total_frames``: ``annealing_frames`` if given, else the
+    ``annealing_fraction`` of the run."""
+    return cfg.annealing_frames or max(1, round(cfg.annealing_fraction * total_frames))
+
+
+def warn_if_short(key: str, frames: int, total_frames: int, consequence: str) -> None:
+    """Warn (once per key) that a run of ``total_frames`` is shorter than the ``frames`` a setting needs."""
+    if frames > total_frames:
+        warnings.warn(
+            f"{key}={frames:,} exceeds collector.total_frames={total_frames:,}: {consequence}. Shorten {key} or "
+            "give the run more frames.",
+            UserWarning,
+            stacklevel=2,
+        )
+
+
+def make_replay_buffer(
+    cfg: ReplayConfig,
+    *,
+    keys: Sequence,
+    n_steps: int = 1,
+    gamma: float,
+    device: torch.device | str = "cpu",
+) -> tuple[TensorDictReplayBuffer, Callable[[TensorDictBase], TensorDictBase]]:
+    """The replay buffer of ``keys`` and the function that turns a collector batch into what it stores.
+
+    One-step transitions are stored flat; n-step returns (TorchRL's :class:`~torchrl.envs.MultiStepTransform`
+    on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ltl.training import ReplayConfig
+        >>> buffer, store = make_replay_buffer(ReplayConfig(size=100, batch_size=4), keys=["x"], gamma=0.99)
+        >>> batch = TensorDict({"x": torch.zeros(2, 8), "y": torch.ones(2, 8)}, [2, 8])
+        >>> _ = buffer.extend(store(batch))
+        >>> len(buffer), sorted(buffer.sample().keys())
+        (16, ['index', 'x'])
+    """
+    multi_step = n_steps > 1
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(cfg.size, ndim=2 if multi_step else 1, device=device),
+        batch_size=cfg.batch_size,
+        transform=MultiStepTransform(n_steps, gamma) if multi_step else None,
+    )
+    keys = list(keys)
+
+    def store(batch: TensorDictBase) -> TensorDictBase:
+        selected = batch.select(*keys)
+        return selected if multi_step else selected.reshape(-1)
+
+    return buffer, store
+
+
+def make_collector(
+    env: EnvBase, policy: TensorDictModuleBase, cfg: CollectorConfig, *, device: torch.device | str = "cpu"
+) -> Collector:
+    """TorchRL's :class:`~torchrl.collectors.Collector` over ``env``, running for as long as the loop asks
+    (the loop stops at ``total_frames``, also after a resume)."""
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=cfg.frames_per_batch,
+        total_frames=-1,
+        device=device,
+        auto_register_policy_transforms=False,
+    )

@@ -1,0 +1,541 @@
+"""The recipes' typed configs: every knob, its type, choices, default and valid range, in one place.
+
+Each recipe's config is a dataclass registered in Hydra's :class:`~hydra.core.config_store.ConfigStore`
+(:func:`register_configs`, run on import of :mod:`torchrl_ltl.training`): the experiment YAML files under
+``recipes/config/`` start from it (``defaults: [dqn_schema, _self_]``), Hydra rejects a key the schema lacks
+and a value of the wrong type or outside its choices, ``--cfg job`` prints the composed config, and
+:func:`~torchrl_ltl.training.load_config` turns it into these objects after checking the ranges written in
+each field's metadata (``low`` / ``high``) and each section's :meth:`check`.
+
+A default is never restated here: the library's defaults (:mod:`torchrl_ltl.defaults`) and the networks'
+own signatures are read. ``None`` means "the world's paper setting" where a comment says so.
+
+Examples:
+    >>> from omegaconf import OmegaConf
+    >>> from torchrl_ltl.training import DQNConfig, load_config
+    >>> cfg = OmegaConf.merge(OmegaConf.structured(DQNConfig), OmegaConf.from_dotlist(["optim.lr=3e-4"]))
+    >>> config = load_config(cfg, DQNConfig)
+    >>> config.optim.lr, config.env.reward_mode, config.network.kind
+    (0.0003, <RewardMode.frontier: 'frontier'>, <QNetKind.dual_lstm: 'dual_lstm'>)
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, ClassVar, Optional
+
+from hydra.core.config_store import ConfigStore
+
+from ..automata import AUTHORS_AUTOMATA, REWARD_MODES
+from ..defaults import DEFAULT_GAMMA, DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
+from ..envs import DYNAMIC_MODELS, OBSERVATION_SETTINGS, OFFICE_TASKS, PAPER_GRIDWORLDS, WAREHOUSE_MAX_STEPS
+from ..envs.warehouse import Warehouse
+from ..errors import ConfigError
+from ..modules import Q_NET_KINDS, DualLSTMQNet, MessageDualLSTMQNet
+from ..modules.baselines import CNNQNet, LSTMQNet, MLPQNet
+from ..modules.history_encoder import HISTORY_ENCODINGS
+from ..transforms import EPSILON_MODES
+from .exploration import EPSILON_SCHEDULES, EpsilonSchedule
+from .loggers import LOGGER_BACKENDS, WANDB_MODES
+
+# Hydra resolves the annotations of these dataclasses at runtime: keep them in the typing module's spelling.
+# ruff: noqa: UP006, UP007, UP045
+
+__all__ = [
+    "AutomatonSource",
+    "BulletOfficeConfig",
+    "CheckpointConfig",
+    "CollectorConfig",
+    "DQNConfig",
+    "EnvConfig",
+    "EvalConfig",
+    "ExplorationConfig",
+    "ExperimentConfig",
+    "LoggerConfig",
+    "LossConfig",
+    "NetworkConfig",
+    "OFFICE",
+    "OptimConfig",
+    "OutputsConfig",
+    "ReplayConfig",
+    "WarehouseConfig",
+    "WarehouseEnvConfig",
+    "WarehouseNetworkConfig",
+    "register_configs",
+]
+
+#: ``env.world`` of the 4x4 office (``office_model``); the other worlds are ``paper_gridworld``'s.
+OFFICE = "office"
+
+
+class _Choice(str, Enum):
+    """A choice of a config key: compares, hashes and prints as its string value."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+def _choices(name: str, values: Iterable[str]) -> type[_Choice]:
+    """The Enum of a config key's choices, built from the library's own list so that it is stated once."""
+    return _Choice(name, {value: value for value in values}, module=__name__, qualname=name)
+
+
+World = _choices("World", [*PAPER_GRIDWORLDS, OFFICE])
+DynamicModel = _choices("DynamicModel", DYNAMIC_MODELS)
+ObservationSetting = _choices("ObservationSetting", OBSERVATION_SETTINGS)
+AutomatonSource = _choices("AutomatonSource", ["spot", "authors"])
+RewardMode = _choices("RewardMode", REWARD_MODES)
+EpsilonMode = _choices("EpsilonMode", EPSILON_MODES)
+HistoryKind = _choices("HistoryKind", ["q", "label"])
+QNetKind = _choices("QNetKind", Q_NET_KINDS)
+HistoryEncoding = _choices("HistoryEncoding", HISTORY_ENCODINGS)
+Schedule = _choices("Schedule", EPSILON_SCHEDULES)
+LossFunction = _choices("LossFunction", ["l2", "smooth_l1", "l1"])
+TargetUpdate = _choices("TargetUpdate", ["hard", "soft"])
+LoggerBackend = _choices("LoggerBackend", LOGGER_BACKENDS)
+WandbMode = _choices("WandbMode", WANDB_MODES)
+PolicySource = _choices("PolicySource", ["model", "best", "checkpoint", "oracle"])
+
+_SEED_MAX = 2**63 - 1  # torch.manual_seed's range
+
+
+def knob(default: Any = None, *, low: float | None = None, high: float | None = None, open_low: bool = False,
+         open_high: bool = False, factory: Any = None) -> Any:  # fmt: skip
+    """A config field with its valid range in the metadata (checked by :func:`load_config`)."""
+    metadata = {"low": low, "high": high, "open_low": open_low, "open_high": open_high}
+    if factory is not None:
+        return field(default_factory=factory, metadata=metadata)
+    return field(default=default, metadata=metadata)
+
+
+def default_of(function: Any, name: str) -> Any:
+    """The default of ``function``'s keyword ``name``: a library default read where it is defined."""
+    value = inspect.signature(function).parameters[name].default
+    if value is inspect.Parameter.empty:
+        raise TypeError(f"{function.__qualname__} has no default for {name!r}")
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _list_default(function: Any, name: str) -> Any:
+    return lambda: list(default_of(function, name))
+
+
+# ------------------------------------------------------------------------------------------------ sections
+@dataclass
+class EnvConfig:
+    """World, task and memories of the single-agent DQN recipe (``env.*``)."""
+
+    # paper_gridworld name: goal (go-to-goal map) | task (Task 1/2 map) | task_dynamic; or office (the 4x4 office)
+    world: World = World.task
+    # office only: four_direction | one_direction; null for the grid worlds
+    observation_setting: Optional[ObservationSetting] = None
+    # task_dynamic only: suppress (the authors' code, which produced the paper's dynamic numbers) | swap (the
+    # paper's text); null for the static worlds
+    dynamic: Optional[DynamicModel] = None
+    # a task of the world (goal: goal; task maps: task1, task2; office: task1 | task2) or an LTL formula
+    task: str = "task2"
+    # spot: LDGBA.from_ltl (Spot's LDGBA) | authors: the paper's hand-written automaton (task1, task2)
+    automaton: AutomatonSource = AutomatonSource.spot
+    reward: float = knob(DEFAULT_REWARD, low=0, open_low=True)  # reward of a rewarded automaton transition
+    # frontier (each acceptance set once per round) | accepting (the paper's product reward) | redesign
+    reward_mode: RewardMode = RewardMode(DEFAULT_REWARD_MODE)
+    # action: ε-jumps are extra actions the agent learns | random: the env jumps at random with epsilon_prob
+    epsilon: EpsilonMode = EpsilonMode.action
+    epsilon_prob: Optional[float] = knob(None, low=0, high=1)  # epsilon=random only (paper 0.05)
+    # q: automaton-state history (the agent knows the task) | label: label history (it does not) | null: none
+    history: Optional[HistoryKind] = HistoryKind.q
+    history_size: int = knob(DEFAULT_HISTORY_SIZE, low=1)  # k (paper: 3 for Task 2, 5 for Task 1)
+    obs_window: int = knob(DEFAULT_OBS_WINDOW, low=1)  # j + 1, observations in the window (paper 5)
+    max_steps: Optional[int] = knob(None, low=1)  # world moves per episode; null: the paper's
+    num_envs: int = knob(64, low=1)  # envs stepped together (paper 1): a batched call costs about one row's
+
+    def check(self, prefix: str) -> None:
+        if (self.world == "task_dynamic") != (self.dynamic is not None):
+            raise ConfigError(
+                f"{prefix}.dynamic={self.dynamic} with {prefix}.world={self.world}: task_dynamic needs "
+                f"{prefix}.dynamic ({' or '.join(DYNAMIC_MODELS)}); the other worlds have static events (null)."
+            )
+        if not self.task:
+            raise ConfigError(f"{prefix}.task='': expected a task name of the world or an LTL formula.")
+        if self.automaton == "authors" and self.task not in AUTHORS_AUTOMATA:
+            raise ConfigError(
+                f"{prefix}.automaton=authors with {prefix}.task={self.task!r}: the authors' automata exist for "
+                f"{sorted(AUTHORS_AUTOMATA)} only; use {prefix}.automaton=spot."
+            )
+        if self.epsilon == "action" and self.epsilon_prob is not None:
+            raise ConfigError(
+                f"{prefix}.epsilon_prob={self.epsilon_prob} applies only to {prefix}.epsilon=random (the env jumps "
+                f"at random); with {prefix}.epsilon=action the agent chooses the ε-jumps. Set it to null."
+            )
+        if (self.world == OFFICE) != (self.observation_setting is not None):
+            raise ConfigError(
+                f"{prefix}.observation_setting={self.observation_setting} with {prefix}.world={self.world}: the "
+                f"office needs one of {list(OBSERVATION_SETTINGS)}; the grid worlds have none (null)."
+            )
+        if self.world == OFFICE and self.task not in OFFICE_TASKS:
+            raise ConfigError(
+                f"{prefix}.task={self.task!r} with {prefix}.world=office: expected one of {list(OFFICE_TASKS)} "
+                "(the task also picks the start cell)."
+            )
+        if self.world == OFFICE and self.automaton != "spot":
+            raise ConfigError(
+                f"{prefix}.automaton={self.automaton} with {prefix}.world=office: the authors' automata are the "
+                f"grid tasks'; use {prefix}.automaton=spot."
+            )
+
+
+@dataclass
+class DualLSTMConfig:
+    """The paper's network: LSTM over the window ++ LSTM over the history -> MLP -> Q."""
+
+    observation_hidden: int = knob(default_of(DualLSTMQNet, "observation_hidden"), low=1)
+    history_hidden: int = knob(default_of(DualLSTMQNet, "history_hidden"), low=1)
+    history_encoding: HistoryEncoding = HistoryEncoding(default_of(DualLSTMQNet, "history_encoding"))
+    mlp_cells: list[int] = knob(factory=_list_default(DualLSTMQNet, "mlp_cells"), low=1)
+
+
+@dataclass
+class LSTMConfig:
+    """Go-to-goal baseline: LSTM over the window -> MLP -> Q."""
+
+    hidden_size: int = knob(default_of(LSTMQNet, "hidden_size"), low=1)
+    mlp_cells: list[int] = knob(factory=_list_default(LSTMQNet, "mlp_cells"), low=1)
+
+
+@dataclass
+class CNNConfig:
+    """Go-to-goal baseline: convolutions over the window -> MLP -> Q."""
+
+    channels: list[int] = knob(factory=_list_default(CNNQNet, "channels"), low=1)
+    kernel_sizes: list[int] = knob(factory=_list_default(CNNQNet, "kernel_sizes"), low=1)
+    mlp_cells: list[int] = knob(factory=_list_default(CNNQNet, "mlp_cells"), low=1)
+
+
+@dataclass
+class MLPConfig:
+    """Go-to-goal baseline ("DNN"): the flattened window -> MLP -> Q."""
+
+    mlp_cells: list[int] = knob(factory=_list_default(MLPQNet, "mlp_cells"), low=1)
+
+
+@dataclass
+class NetworkConfig:
+    """The Q-network (``network.*``): its kind, and the sizes of each kind in the section of that name."""
+
+    kind: QNetKind = QNetKind.dual_lstm  # dual_lstm (reads a history) | lstm | cnn | mlp (the window only)
+    dual_lstm: DualLSTMConfig = field(default_factory=DualLSTMConfig)
+    lstm: LSTMConfig = field(default_factory=LSTMConfig)
+    cnn: CNNConfig = field(default_factory=CNNConfig)
+    mlp: MLPConfig = field(default_factory=MLPConfig)
+
+    def sizes(self) -> dict[str, Any]:
+        """The keyword arguments of the chosen network."""
+        section = getattr(self, self.kind.value)
+        return {name: getattr(section, name) for name in section.__dataclass_fields__}
+
+
+@dataclass
+class CollectorConfig:
+    """How much to collect, in what batches (``collector.*``)."""
+
+    # env steps to train for (ε-steps count); null: the paper's episodes x max_steps
+    total_frames: Optional[int] = knob(3_000_000, low=1)
+    frames_per_batch: int = knob(512, low=1)  # frames per collector batch = num_envs x steps per env
+
+
+@dataclass
+class ExplorationConfig:
+    """ε-greedy exploration (``exploration.*``); schedules are fractions of the run unless given in frames."""
+
+    # linear: eps_init -> eps_end over the annealing frames | exponential: the paper's eps_init * exp(-rate e / E)
+    schedule: Schedule = Schedule(default_of(EpsilonSchedule, "kind"))
+    eps_init: float = knob(default_of(EpsilonSchedule, "eps_init"), low=0, high=1)  # ε at the start (paper 1)
+    eps_end: float = knob(default_of(EpsilonSchedule, "eps_end"), low=0, high=1)  # final ε or floor (paper 0.001)
+    # linear: anneal over this fraction of collector.total_frames ...
+    annealing_fraction: float = knob(0.2, low=0, high=1, open_low=True)
+    # ... unless a number of frames is given here (a run shorter than that warns)
+    annealing_frames: Optional[int] = knob(None, low=1)
+    decay_rate: float = knob(default_of(EpsilonSchedule, "decay_rate"), low=0, open_low=True)  # exponential (12)
+
+    def check(self, prefix: str) -> None:
+        if self.eps_end > self.eps_init:
+            raise ConfigError(
+                f"{prefix}.eps_end={self.eps_end} exceeds {prefix}.eps_init={self.eps_init}; ε only decreases."
+            )
+
+
+@dataclass
+class ReplayConfig:
+    """The replay buffer (``buffer.*``)."""
+
+    size: int = knob(500_000, low=1)  # capacity in frames (paper 1e6)
+    batch_size: int = knob(256, low=1)  # frames per gradient step (paper 32)
+    learning_starts: int = knob(10_000, low=0)  # frames collected before the first update (paper 32)
+
+    def check(self, prefix: str) -> None:
+        if self.batch_size > self.size:
+            raise ConfigError(f"{prefix}.batch_size={self.batch_size} exceeds {prefix}.size={self.size}.")
+
+
+@dataclass
+class LossConfig:
+    """The DQN loss and its target network (``loss.*``)."""
+
+    # discount; null: the world's paper setting (go-to-goal 0.98, tasks 0.99); the oracle uses the same
+    gamma: Optional[float] = knob(None, low=0, high=1, open_low=True, open_high=True)
+    double_dqn: bool = True  # double DQN targets (paper: plain DQN); max over allowed actions either way
+    loss_function: LossFunction = LossFunction.l2  # l2 (paper: MSE) | smooth_l1 | l1
+    n_steps: int = knob(1, low=1)  # n-step returns (TorchRL's MultiStepTransform on the buffer); 1: one-step TD
+    target_update: TargetUpdate = TargetUpdate.hard  # hard: copy every hard_update_interval | soft: Polyak
+    hard_update_interval: int = knob(250, low=1)  # updates between target copies
+    tau: float = knob(0.005, low=0, high=1, open_low=True)  # soft only: target <- (1 - tau) target + tau online
+
+
+@dataclass
+class OptimConfig:
+    """Adam and the update rate (``optim.*``)."""
+
+    lr: float = knob(1.0e-3, low=0, open_low=True)  # Adam learning rate (paper 1e-3)
+    max_grad_norm: Optional[float] = knob(10.0, low=0, open_low=True)  # gradient-norm clipping; null: none
+    updates_per_batch: int = knob(8, low=1)  # gradient steps per collector batch
+
+
+@dataclass
+class EvalConfig:
+    """Greedy evaluations on fixed seeds (``eval.*``)."""
+
+    interval_frames: int = knob(150_000, low=1)  # frames between evaluations
+    episodes: int = knob(32, low=1)  # episodes per evaluation (the same ones each time: eval.seed)
+    steps: Optional[int] = knob(None, low=1)  # world moves per evaluation episode; null: max_steps
+    num_envs: int = knob(32, low=1)  # evaluation envs stepped together
+    seed: int = knob(12345, low=0, high=_SEED_MAX)  # seed of every evaluation (env and ε-jump draws)
+    final_episodes: int = knob(256, low=0)  # episodes of the final evaluation (the results number); 0: none
+    stop_ratio: Optional[float] = knob(None, low=0, open_low=True)  # stop at the first evaluation scoring this
+    oracle: bool = True  # value iteration for the ratio to the fully observable optimum
+
+
+@dataclass
+class LoggerConfig:
+    """Where scalars and figures go (``logger.*``)."""
+
+    # wandb (offline into run_dir/logs/wandb without an API key) | csv (run_dir/logs/<run>/scalars) | none
+    backend: LoggerBackend = LoggerBackend.wandb
+    project: str = "torchrl_ltl"  # W&B project
+    mode: WandbMode = WandbMode.auto  # W&B: auto (offline without credentials) | offline | online
+    interval_frames: int = knob(20_480, low=1)  # frames between training-scalar logs
+    progress: bool = True  # tqdm progress bar (frames, recent episode reward, ε, last evaluation score)
+
+
+@dataclass
+class CheckpointConfig:
+    """Checkpoints (``checkpoint.*``), on ``torchrl.checkpoint``; SIGINT/SIGTERM always saves before exit."""
+
+    # frames between checkpoints; one is always written at the end (and on a signal); null: only that one
+    interval_frames: Optional[int] = knob(1_000_000, low=1)
+    replay_buffer: bool = True  # include the filled part of the replay buffer (resume then continues exactly)
+    keep_last: int = knob(2, low=1)  # checkpoints kept (a damaged newest one falls back on the one before)
+
+
+@dataclass
+class OutputsConfig:
+    """Figures of the run folder (``outputs.*``)."""
+
+    figures: bool = True  # reward_curve.png (paper style) and the greedy path figure
+    path_steps: Optional[int] = knob(None, low=1)  # env steps of the path figure; null: the episode length
+
+
+# ------------------------------------------------------------------------------------------------ recipes
+@dataclass
+class ExperimentConfig:
+    """What every training recipe shares: run identity, collection, exploration, replay, loss, optimiser,
+    evaluation, logging, checkpoints."""
+
+    name: str = "dqn"  # run name: folder runs/<name>/seed<seed>, logger run name
+    seed: int = knob(0, low=0, high=_SEED_MAX)  # seeds python, numpy, torch and the training env
+    threads: int = knob(1, low=1)  # torch intra-op threads (small networks: one is fastest, see torch_threads)
+    device: str = "cpu"  # where envs, networks and the replay buffer live
+    run_dir: str = "runs/${name}/seed${seed}"  # outputs: checkpoint/, best_policy/, metrics.json, model.pt...
+    # true: continue the run in run_dir from its newest checkpoint; false refuses to overwrite one
+    resume: bool = False
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    buffer: ReplayConfig = field(default_factory=ReplayConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
+
+    #: Keys a resumed run must keep (dotted prefixes): they shape the saved state or what was logged means.
+    frozen_on_resume: ClassVar[tuple[str, ...]] = ()
+
+    def check(self, prefix: str) -> None:
+        num_envs = self.env.num_envs  # every recipe's env section has num_envs
+        if self.collector.frames_per_batch % num_envs:
+            raise ConfigError(
+                f"collector.frames_per_batch={self.collector.frames_per_batch} is not a multiple of "
+                f"env.num_envs={num_envs}; every env makes the same number of steps per batch."
+            )
+
+
+_FROZEN = ("name", "seed", "device", "env", "network", "buffer.size", "collector.frames_per_batch", "loss.n_steps",
+           "loss.gamma", "logger.backend", "logger.project")  # fmt: skip
+
+
+@dataclass
+class DQNConfig(ExperimentConfig):
+    """``recipes/dqn.py``: DQN on the paper's grid worlds and office."""
+
+    paper_result: Optional[float] = None  # the paper's reported number for this experiment (drawn on the curve)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    outputs: OutputsConfig = field(default_factory=OutputsConfig)
+    frozen_on_resume: ClassVar[tuple[str, ...]] = _FROZEN
+
+    def check(self, prefix: str) -> None:
+        super().check(prefix)
+        if (self.network.kind == "dual_lstm") != (self.env.history is not None):
+            raise ConfigError(
+                f"env.history={self.env.history} with network.kind={self.network.kind}: the dual LSTM reads a "
+                "history (env.history=q or label), the baselines read the observation window only (env.history=null)."
+            )
+        steps, max_steps = self.eval.steps, self.env.max_steps
+        if steps is not None and max_steps is not None and steps > max_steps:
+            raise ConfigError(f"eval.steps={steps} exceeds env.max_steps={max_steps}, where episodes end.")
+
+
+@dataclass
+class WarehouseEnvConfig:
+    """The two-agent warehouse (``env.*`` of ``recipes/marl_warehouse.py``)."""
+
+    # null: the paper's two-state GF(a & F b) automaton (q0 -a-> q1 -b-> q0); or an LTL formula over a, b
+    task: Optional[str] = None
+    reward: float = knob(DEFAULT_REWARD, low=0, open_low=True)  # reward of a rewarded automaton transition
+    reward_mode: RewardMode = RewardMode(DEFAULT_REWARD_MODE)  # every mode pays alike on the paper's automaton
+    history_size: int = knob(DEFAULT_HISTORY_SIZE, low=1)  # k: each agent's q history and the message
+    obs_window: int = knob(DEFAULT_OBS_WINDOW, low=1)  # j + 1: observations in each agent's window
+    max_steps: int = knob(WAREHOUSE_MAX_STEPS, low=1)  # joint steps per episode (paper 300)
+    move_success: float = knob(default_of(Warehouse, "move_success"), low=0, high=1)  # intended move's probability
+    observe_correct: float = knob(default_of(Warehouse, "observe_correct"), low=0, high=1)  # observing the cell
+    num_envs: int = knob(64, low=1)  # warehouses stepped together (paper 1)
+
+    def check(self, prefix: str) -> None:
+        if self.task is not None and not self.task:
+            raise ConfigError(f"{prefix}.task='': expected null (the paper's automaton) or an LTL formula over a, b.")
+
+
+@dataclass
+class WarehouseNetworkConfig:
+    """Each agent's Q-network (parameters not shared between the agents)."""
+
+    message: bool = True  # true: also read the partner's q history (paper) | false: no-communication ablation
+    observation_hidden: int = knob(default_of(DualLSTMQNet, "observation_hidden"), low=1)
+    history_hidden: int = knob(default_of(DualLSTMQNet, "history_hidden"), low=1)
+    # message only: width of the partner-history LSTM; null: history_hidden
+    partner_hidden: Optional[int] = knob(default_of(MessageDualLSTMQNet, "partner_hidden"), low=1)
+    history_encoding: HistoryEncoding = HistoryEncoding(default_of(DualLSTMQNet, "history_encoding"))
+    mlp_cells: list[int] = knob(factory=_list_default(DualLSTMQNet, "mlp_cells"), low=1)
+
+    def sizes(self) -> dict[str, Any]:
+        """The keyword arguments of each agent's network."""
+        names = ["observation_hidden", "history_hidden", "history_encoding", "mlp_cells"]
+        names += ["partner_hidden"] if self.message else []
+        return {name: getattr(self, name) for name in names}
+
+
+@dataclass
+class WarehouseOutputsConfig(OutputsConfig):
+    """Figures of the warehouse run folder."""
+
+    path_steps: Optional[int] = knob(120, low=1)  # env steps of the recorded greedy episode for paths.png
+    path_rounds: int = knob(3, low=1)  # panels of paths.png: the first team rounds (the paper shows three)
+
+
+@dataclass
+class WarehouseConfig(ExperimentConfig):
+    """``recipes/marl_warehouse.py``: decentralised DQN of the two warehouse agents."""
+
+    name: str = "marl_warehouse"
+    loss: LossConfig = field(default_factory=lambda: LossConfig(gamma=DEFAULT_GAMMA))
+    env: WarehouseEnvConfig = field(default_factory=WarehouseEnvConfig)
+    network: WarehouseNetworkConfig = field(default_factory=WarehouseNetworkConfig)
+    outputs: WarehouseOutputsConfig = field(default_factory=WarehouseOutputsConfig)
+    frozen_on_resume: ClassVar[tuple[str, ...]] = _FROZEN
+
+    def check(self, prefix: str) -> None:
+        super().check(prefix)
+        if self.loss.gamma is None:
+            raise ConfigError("loss.gamma=null: the warehouse has no paper setting to take it from; give a number.")
+        if self.outputs.path_steps is not None and self.outputs.path_steps > self.env.max_steps:
+            raise ConfigError(
+                f"outputs.path_steps={self.outputs.path_steps} exceeds env.max_steps={self.env.max_steps}, where "
+                "episodes end."
+            )
+
+
+@dataclass
+class AnimationConfig:
+    actions: int = knob(12, low=0)  # the GIF shows the first this many actions; 0: no GIF
+    record_every: int = knob(120, low=1)  # simulation steps between two GIF frames (240 Hz; a move takes ~600)
+    fps: float = knob(10.0, low=0, open_low=True)  # GIF frames per second
+
+
+@dataclass
+class BulletLoggerConfig:
+    backend: LoggerBackend = LoggerBackend.wandb  # wandb (offline without credentials) | csv | none
+    project: str = "torchrl_ltl"  # W&B project
+    mode: WandbMode = WandbMode.auto  # W&B: auto | offline | online
+
+
+@dataclass
+class BulletOfficeConfig:
+    """``recipes/bullet_office.py``: an office policy driving the PyBullet TurtleBot."""
+
+    name: str = "bullet_office"  # logger run name
+    # model: <run_dir>/model.pt | best: <run_dir>/best_policy (the best evaluated) | checkpoint: the newest
+    # checkpoint (of a run still training) | oracle: the fully observable optimum (reads the privileged state)
+    policy: PolicySource = PolicySource.model
+    run_dir: Optional[str] = None  # a recipes/dqn.py run folder of an office experiment (world, task, transforms)
+    experiment: Optional[str] = None  # policy=oracle only: an office experiment of recipes/config (no run_dir)
+    seed: int = knob(12345, low=0, high=_SEED_MAX)  # seeds the motion noise and observation draws
+    threads: int = knob(1, low=1)  # torch intra-op threads (the network is tiny)
+    steps: int = knob(300, low=1)  # env steps to run (ε-jumps included); a violation restarts at the start cell
+    success: float = knob(0.9, low=0, high=1, open_low=True)  # probability the robot drives the commanded way
+    output_dir: Optional[str] = None  # null: <run_dir>/bullet_<policy>, or runs/bullet_office/<experiment>/oracle
+    image_size: int = knob(320, low=64)  # overhead camera image side in pixels (also the GIF's)
+    animation: AnimationConfig = field(default_factory=AnimationConfig)
+    logger: BulletLoggerConfig = field(default_factory=BulletLoggerConfig)
+    progress: bool = True  # tqdm bar over the steps
+
+    def check(self, prefix: str) -> None:
+        if self.policy != "oracle" and (self.run_dir is None or self.experiment is not None):
+            raise ConfigError(
+                f"policy={self.policy} with run_dir={self.run_dir!r}, experiment={self.experiment!r}: a trained "
+                "policy comes from a run folder of recipes/dqn.py; set run_dir=<that folder> and experiment=null."
+            )
+        if self.policy == "oracle" and (self.run_dir is None) == (self.experiment is None):
+            raise ConfigError(
+                f"policy=oracle with run_dir={self.run_dir!r}, experiment={self.experiment!r}: give exactly one of "
+                "them, the office run (a run folder) or experiment (e.g. office_task1_4dir) whose task it solves."
+            )
+
+
+#: ConfigStore names of the recipes' schemas (``defaults: [<name>, _self_]`` in an experiment YAML).
+SCHEMAS = {
+    "dqn_schema": DQNConfig,
+    "marl_warehouse_schema": WarehouseConfig,
+    "bullet_office_schema": BulletOfficeConfig,
+}
+
+
+def register_configs() -> None:
+    """Register the recipes' schemas in Hydra's ConfigStore (idempotent)."""
+    store = ConfigStore.instance()
+    for name, node in SCHEMAS.items():
+        store.store(name=name, node=node)

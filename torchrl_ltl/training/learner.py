@@ -1,0 +1,104 @@
+"""One DQN learner: TorchRL's DQNLoss with its delayed target network, the target updater and Adam."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.modules import QValueActor
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+
+from .configs import LossConfig, OptimConfig
+
+__all__ = ["DQNLearner"]
+
+
+class DQNLearner:
+    """A Q-network's loss, target network, target updater and optimiser, updated from replay samples.
+
+    Args:
+        actor: the Q-value actor to train (its parameters are the loss's online network).
+        loss: the ``loss.*`` config (``gamma`` must be resolved: a number).
+        optim: the ``optim.*`` config.
+        select: the part of a replay sample this learner reads (one agent's slice in the warehouse);
+            the whole sample by default.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ltl.envs import make_product_env, paper_gridworld
+        >>> from torchrl_ltl.modules import make_q_actor
+        >>> from torchrl_ltl.training import LossConfig, OptimConfig
+        >>> env = make_product_env(paper_gridworld("task"), "GF(a & F b) & G !c", num_envs=8, seed=0)
+        >>> actor = make_q_actor("dual_lstm", env)
+        >>> learner = DQNLearner(actor, LossConfig(gamma=0.99), OptimConfig())
+        >>> batch = env.rollout(4, actor, break_when_any_done=False).reshape(-1)
+        >>> loss = learner.update(batch)
+        >>> loss.shape, learner.updates
+        (torch.Size([]), 1)
+    """
+
+    def __init__(
+        self,
+        actor: QValueActor,
+        loss: LossConfig,
+        optim: OptimConfig,
+        *,
+        select: Callable[[TensorDictBase], TensorDictBase] | None = None,
+    ) -> None:
+        self.loss = DQNLoss(actor, loss_function=str(loss.loss_function), delay_value=True, double_dqn=loss.double_dqn)
+        self.loss.make_value_estimator(gamma=loss.gamma)
+        if loss.target_update == "hard":
+            self.target_updater = HardUpdate(self.loss, value_network_update_interval=loss.hard_update_interval)
+        else:
+            self.target_updater = SoftUpdate(self.loss, tau=loss.tau)
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=optim.lr)
+        self.lr, self.max_grad_norm = optim.lr, optim.max_grad_norm
+        self.select = select
+        self.updates = 0
+
+    def update(self, sample: TensorDictBase) -> torch.Tensor:
+        """One gradient step on ``sample`` (then the target update); returns the detached loss."""
+        loss = self.loss(sample if self.select is None else self.select(sample))["loss"]
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.max_grad_norm is not None:
+            torch.nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        self.target_updater.step()
+        self.updates += 1
+        return loss.detach()
+
+    def state_dict(self) -> dict[str, Any]:
+        """Online and target networks, optimiser, target-update counter and update count."""
+        return {
+            "loss": self.loss.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "target_counter": getattr(self.target_updater, "counter", 0),
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`; the configured learning rate applies from here on (it may have changed)."""
+        self.loss.load_state_dict(state["loss"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.lr
+        if isinstance(self.target_updater, HardUpdate):
+            self.target_updater.counter = state["target_counter"]
+        self.updates = state["updates"]
+
+
+class LearnerGroup:
+    """Several learners checkpointed as one component (``state_dict`` is a list)."""
+
+    def __init__(self, learners: list[DQNLearner]) -> None:
+        self.learners = learners
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"learners": [learner.state_dict() for learner in self.learners]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for learner, saved in zip(self.learners, state["learners"], strict=True):
+            learner.load_state_dict(saved)

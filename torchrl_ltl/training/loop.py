@@ -1,0 +1,267 @@
+"""The one training loop of the recipes: collect, store, learn, log, evaluate, keep the best, checkpoint."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.checkpoint import StopOnSignal
+from torchrl.collectors import Collector
+from torchrl.data import ReplayBuffer
+from torchrl.modules import EGreedyModule
+from tqdm import tqdm
+
+from .builders import warn_if_short
+from .checkpoint import RunCheckpoint, save_best_policy
+from .configs import ExperimentConfig
+from .exploration import EpsilonSchedule
+from .learner import DQNLearner, LearnerGroup
+from .loggers import RunLogger
+from .run import RunStart
+
+__all__ = ["TrainResult", "Trainer"]
+
+
+@dataclass
+class TrainResult:
+    """What a training run did (also in its checkpoints)."""
+
+    progress: dict[str, Any]  # frames, episodes, updates, seconds (wall, across resumes), eval_seconds
+    evaluations: list[dict[str, Any]]  # every evaluation, in order
+    episode_returns: list[Any]  # every finished training episode's return (a list per agent for several)
+    best: dict[str, Any] | None  # the evaluation of the best policy (saved in <run_dir>/best_policy)
+    stopped_early: bool  # eval.stop_ratio reached
+    signal: str | None = None  # the signal that stopped the run (after a checkpoint), if one did
+    train_seconds: float = 0.0
+
+
+@dataclass
+class Trainer:
+    """The training loop shared by the recipes (single agent and warehouse).
+
+    Each collector batch is counted (frames, finished episodes), stored, and followed by
+    ``optim.updates_per_batch`` gradient steps of every learner on one replay sample; ε follows
+    ``schedule`` as a function of the progress. Scalars are logged every ``logger.interval_frames``,
+    evaluations run every ``eval.interval_frames`` and at the end (the best one's policy is saved to
+    ``<run_dir>/best_policy``), checkpoints every ``checkpoint.interval_frames`` and at the end. All cadences
+    are multiples of their interval, so a resumed run continues them exactly. SIGINT / SIGTERM stop the
+    loop after the current batch with a checkpoint (a second signal interrupts at once).
+
+    Args:
+        config: the recipe's config.
+        start: the started run (:func:`~torchrl_ltl.training.start_run`).
+        collector, buffer, store: TorchRL's collector, the replay buffer and what of a batch it stores.
+        learners: the DQN learners, each updated on every sample.
+        explorers: the ε-greedy modules the schedule drives.
+        schedule: ε as a function of frames and episodes.
+        total_frames: the run's length.
+        evaluate: ``episodes -> metrics`` of the greedy policy (``return_mean`` and ``score_key`` among them).
+        score_key: the evaluation metric that ranks policies (``ratio_to_oracle``); ``return_mean`` when absent.
+        describe: one line about an evaluation, printed after each.
+        best_policy: the module whose weights are the policy (saved when an evaluation beats the best).
+        return_key: the per-episode return in the collector's batches (RewardSum's out_key, under ``"next"``).
+    """
+
+    config: ExperimentConfig
+    start: RunStart
+    collector: Collector
+    buffer: ReplayBuffer
+    store: Callable[[TensorDictBase], TensorDictBase]
+    learners: Sequence[DQNLearner]
+    explorers: Sequence[EGreedyModule]
+    schedule: EpsilonSchedule
+    total_frames: int
+    evaluate: Callable[[int], dict[str, Any]]
+    score_key: str
+    describe: Callable[[dict[str, Any]], str]
+    best_policy: torch.nn.Module
+    return_key: Any = "episode_reward"
+    progress: dict[str, Any] = field(
+        default_factory=lambda: {"frames": 0, "episodes": 0, "updates": 0, "seconds": 0.0, "eval_seconds": 0.0}
+    )
+    history: dict[str, Any] = field(default_factory=lambda: {"evaluations": [], "episode_returns": [], "best": None})
+
+    def __post_init__(self) -> None:
+        cfg = self.config
+        warn_if_short("buffer.learning_starts", cfg.buffer.learning_starts, self.total_frames, "no update would run")
+        self._logger_state: dict[str, Any] = {}
+        self.checkpoints = RunCheckpoint(
+            self.start.run_dir,
+            components={
+                "config": self.start.record,
+                "progress": self.progress,
+                "history": self.history,
+                "learners": LearnerGroup(list(self.learners)),
+                "logger": self._logger_state,
+            },
+            replay_buffer=self.buffer if cfg.checkpoint.replay_buffer else None,
+            keep_last=cfg.checkpoint.keep_last,
+            resume_from=self.start.resume_from,
+        )
+        state = None
+        if self.start.resume_from is not None:
+            state = RunCheckpoint.read(self.start.resume_from, "logger")
+            self.checkpoints.restore()  # learners, buffer, counters, histories and, last, the RNG state
+        self.logger = RunLogger(
+            str(cfg.logger.backend),
+            exp_name=f"{cfg.name}-seed{cfg.seed}",
+            log_dir=self.start.run_dir / "logs",
+            project=cfg.logger.project,
+            mode=str(cfg.logger.mode),
+            config=self.start.record,
+            state=state,
+        )
+        self._seconds_before = self.progress["seconds"]
+
+    # -------------------------------------------------------------------------------------------- state
+    def elapsed(self) -> float:
+        """Wall seconds of the run so far, setup and evaluations included, across resumes."""
+        return self._seconds_before + time.perf_counter() - self.start.started
+
+    def save_checkpoint(self) -> None:
+        self.progress["seconds"] = self.elapsed()
+        self._logger_state.clear()
+        self._logger_state.update(self.logger.state_dict())
+        self.checkpoints.save(self.progress["frames"])
+
+    def run_evaluation(self, episodes: int) -> dict[str, Any]:
+        """Evaluate the greedy policy on ``episodes`` fixed-seed episodes; the result carries the progress."""
+        before = time.perf_counter()
+        metrics = self.evaluate(episodes)
+        self.progress["eval_seconds"] += time.perf_counter() - before
+        return {"frames": self.progress["frames"], "episodes_trained": self.progress["episodes"],
+                "seconds": self.elapsed(), **metrics}  # fmt: skip
+
+    def score(self, evaluation: Mapping[str, Any]) -> float:
+        value = evaluation.get(self.score_key)
+        return float(evaluation["return_mean"] if value is None else value)
+
+    # -------------------------------------------------------------------------------------------- loop
+    def run(self) -> TrainResult:
+        """Train until ``total_frames``, ``eval.stop_ratio`` or a signal; returns what the run did."""
+        cfg, progress, history = self.config, self.progress, self.history
+        every = _Cadence(progress["frames"])
+        eps = self._set_epsilon()
+        losses: list[list[torch.Tensor]] = [[] for _ in self.learners]
+        returns: list[Any] = []
+        stopped_early = False
+        bar = tqdm(total=self.total_frames, initial=progress["frames"], unit="frame", dynamic_ncols=True,
+                   disable=not cfg.logger.progress, desc=cfg.name)  # fmt: skip
+        with StopOnSignal(
+            on_request=lambda name: tqdm.write(f"{name}: stopping after this batch, with a checkpoint")
+        ) as stop:
+            batches = self.collector if progress["frames"] < self.total_frames else []  # a finished run resumed
+            for batch in batches:
+                progress["frames"] += batch.numel()
+                finished = _finished_returns(batch, self.return_key)
+                history["episode_returns"] += finished
+                returns += finished
+                progress["episodes"] += len(finished)
+                self.buffer.extend(self.store(batch))
+                eps = self._set_epsilon()
+                if len(self.buffer) >= max(cfg.buffer.learning_starts, cfg.buffer.batch_size):
+                    for _ in range(cfg.optim.updates_per_batch):
+                        sample = self.buffer.sample()
+                        for learner, window in zip(self.learners, losses, strict=True):
+                            window.append(learner.update(sample))
+                    progress["updates"] += cfg.optim.updates_per_batch
+                done = progress["frames"] >= self.total_frames
+
+                if every.reached("log", progress["frames"], cfg.logger.interval_frames):
+                    self.logger.log(self._train_scalars(eps, losses, returns), step=progress["frames"])
+                    losses, returns = [[] for _ in self.learners], []
+                if every.reached("eval", progress["frames"], cfg.eval.interval_frames) or done:
+                    evaluation = self.run_evaluation(cfg.eval.episodes)
+                    history["evaluations"].append(evaluation)
+                    self.logger.log(_flat("eval", evaluation), step=progress["frames"])
+                    tqdm.write(self.describe(evaluation))
+                    if history["best"] is None or self.score(evaluation) > self.score(history["best"]):
+                        history["best"] = evaluation
+                        save_best_policy(self.start.run_dir, self.best_policy, evaluation)
+                    stopped_early = cfg.eval.stop_ratio is not None and self.score(evaluation) >= cfg.eval.stop_ratio
+                interval = cfg.checkpoint.interval_frames
+                if interval is not None and every.reached("checkpoint", progress["frames"], interval):
+                    self.save_checkpoint()
+                self._update_bar(bar, batch.numel(), eps)
+                if done or stopped_early or stop.requested:
+                    break
+        bar.close()
+        self.collector.shutdown()
+        train_seconds = self.elapsed()
+        self.save_checkpoint()  # the end of the run, or the point a signal stopped it
+        if stop.requested:
+            print(f"{stop.signal_name}: stopped at {progress['frames']:,} frames with a checkpoint in "
+                  f"{self.checkpoints.directory}; continue with resume=true.")  # fmt: skip
+        return TrainResult(
+            progress=dict(progress, seconds=train_seconds),
+            evaluations=history["evaluations"],
+            episode_returns=history["episode_returns"],
+            best=history["best"],
+            stopped_early=stopped_early,
+            signal=stop.signal_name,
+            train_seconds=train_seconds,
+        )
+
+    def _set_epsilon(self) -> float:
+        for module in self.explorers:
+            eps = self.schedule.apply(module, self.progress["frames"], self.progress["episodes"])
+        return eps
+
+    def _train_scalars(self, eps: float, losses: list[list[torch.Tensor]], returns: list[Any]) -> dict[str, float]:
+        progress = self.progress
+        scalars = {"train/epsilon": eps, "train/episodes": progress["episodes"], "train/updates": progress["updates"],
+                   "time/seconds": self.elapsed()}  # fmt: skip
+        several = len(losses) > 1
+        for i, window in enumerate(losses):
+            if window:
+                scalars[f"train/loss_{i}" if several else "train/loss"] = float(torch.stack(window).mean())
+        if returns:
+            scalars |= _flat("train", {"episode_reward": np.mean(returns, axis=0).tolist()})
+        return scalars
+
+    def _update_bar(self, bar: tqdm, frames: int, eps: float) -> None:
+        recent = self.history["episode_returns"][-10:]
+        mean = np.mean(recent, axis=0).tolist() if recent else None
+        reward = "-" if mean is None else "/".join(f"{r:.1f}" for r in np.atleast_1d(mean))
+        best = self.history["best"]
+        bar.update(frames)
+        bar.set_postfix(reward=reward, eps=f"{eps:.3f}", best="-" if best is None else f"{self.score(best):.3f}")
+
+
+class _Cadence:
+    """Multiples of an interval in frames: a resumed run meets the same ones as an uninterrupted run."""
+
+    def __init__(self, frames: int) -> None:
+        self.frames = frames
+        self.last: dict[str, int] = {}
+
+    def reached(self, name: str, frames: int, interval: int) -> bool:
+        last = self.last.setdefault(name, self.frames // interval)
+        if frames // interval > last:
+            self.last[name] = frames // interval
+            return True
+        return False
+
+
+def _finished_returns(batch: TensorDictBase, key: Any) -> list[Any]:
+    """The returns of the episodes that ended in ``batch`` ([env, time]), in the order they ended."""
+    key = key if isinstance(key, tuple) else (key,)
+    done = batch["next", "done"].squeeze(-1).T
+    returns = batch.get(("next", *key)).squeeze(-1).transpose(0, 1)
+    return returns[done].tolist()
+
+
+def _flat(prefix: str, metrics: Mapping[str, Any]) -> dict[str, float]:
+    """Logger scalars: numbers as ``<prefix>/<name>``, per-agent lists as ``<prefix>/<name>_<agent>``."""
+    out = {}
+    for key, value in metrics.items():
+        if isinstance(value, (list, tuple)):
+            out |= {f"{prefix}/{key}_{i}": float(v) for i, v in enumerate(value)}
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and key != "frames":
+            out[f"{prefix}/{key}"] = float(value)
+    return out

@@ -1,0 +1,157 @@
+"""Starting a training run: threads, device, seeds, the run folder, and what resuming it means."""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from ..errors import ConfigError
+from .checkpoint import RunCheckpoint
+from .configs import ExperimentConfig
+from .loggers import RunLogger
+from .seeding import seed_everything
+from .validation import config_dict
+
+__all__ = ["RunStart", "exit_code", "finish_run", "report", "resolve_device", "start_run"]
+
+
+@dataclass(frozen=True)
+class RunStart:
+    """A started run: its folder, the checkpoint it resumes from (if any), its config record and start time."""
+
+    run_dir: Path
+    resume_from: Path | None
+    record: dict[str, Any]  # the config as plain data (metrics.json, the checkpoint, the logger's hparams)
+    started: float  # time.perf_counter() when the run started: wall times include the setup
+
+
+def start_run(config: ExperimentConfig) -> RunStart:
+    """Set threads and seeds, check the device and the run folder, and find the checkpoint to resume from.
+
+    Raises:
+        ConfigError: an unusable device; ``resume=false`` over an existing checkpoint; ``resume=true`` with no
+            usable checkpoint, with a changed setting the saved run cannot take (network, env, buffer size...),
+            or asking for a replay buffer the checkpoint does not have; an unwritable run folder.
+    """
+    started = time.perf_counter()
+    torch.set_num_threads(config.threads)
+    resolve_device(config.device)
+    run_dir, record = Path(config.run_dir), config_dict(config)
+    resume_from = None
+    if config.resume:
+        resume_from = RunCheckpoint.newest_usable(run_dir, replay_buffer=config.checkpoint.replay_buffer)
+        _check_resume(RunCheckpoint.read(resume_from, "config"), record, config.frozen_on_resume)
+        components = RunCheckpoint.read_manifest(resume_from)["components"]
+        if config.checkpoint.replay_buffer and "replay_buffer" not in components:
+            raise ConfigError(
+                f"checkpoint.replay_buffer=true but {resume_from} was saved without the replay buffer; resume with "
+                "checkpoint.replay_buffer=false to continue with an empty buffer."
+            )
+    elif RunCheckpoint.exists(run_dir):
+        raise ConfigError(
+            f"resume=false but {str(run_dir)!r} holds a checkpoint; pass resume=true to continue that run, or choose "
+            "another run_dir (or seed) for a new one."
+        )
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / ".write-test").touch()
+        (run_dir / ".write-test").unlink()
+    except OSError as error:
+        raise ConfigError(
+            f"run_dir={str(run_dir)!r} cannot be written ({error.strerror}); choose another run_dir."
+        ) from None
+    seed_everything(config.seed)
+    return RunStart(run_dir=run_dir, resume_from=resume_from, record=record, started=started)
+
+
+def finish_run(run: RunStart, logger: RunLogger, metrics: Mapping[str, Any]) -> None:
+    """Log ``model.pt`` as a model artifact, close the logger, write ``metrics.json``, say where outputs went."""
+    name = f"{metrics['name']}-seed{metrics['seed']}-model"
+    logger.log_model(run.run_dir / "model.pt", name, metadata={"frames": metrics["frames"]})
+    logger.close()
+    (run.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    print(f"outputs in {run.run_dir}: metrics.json, model.pt, best_policy/, checkpoint/, figures, logs/")
+
+
+def report(metrics: Mapping[str, Any], keys: Sequence[str]) -> int:
+    """Print a run's one-line JSON summary (``keys`` of its final evaluation); return the exit status.
+
+    A run stopped by a signal prints nothing more and exits with ``128 + signal number``.
+    """
+    if "signal" in metrics:
+        return exit_code(metrics["signal"])
+    final = metrics["final"] or (metrics["evaluations"] or [{}])[-1]
+    summary = {k: metrics[k] for k in ("name", "seed", "frames")} | {
+        "train_seconds": round(metrics["train_seconds"], 1)
+    }
+    print(json.dumps(summary | {k: final.get(k) for k in keys}))
+    return 0
+
+
+def exit_code(signal_name: str | None) -> int:
+    """The process exit status of a run: 0, or 128 + the signal's number when a signal stopped it.
+
+    Examples:
+        >>> exit_code(None), exit_code("SIGTERM")
+        (0, 143)
+    """
+    return 0 if signal_name is None else 128 + int(getattr(signal, signal_name))
+
+
+def resolve_device(device: str) -> torch.device:
+    """``device`` as a ``torch.device`` this machine has.
+
+    Examples:
+        >>> resolve_device("cpu")
+        device(type='cpu')
+        >>> resolve_device("gpu")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        torchrl_ltl.errors.ConfigError: device='gpu' is not a torch device ...
+    """
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"device={device!r} is not a torch device (e.g. cpu, cuda, cuda:1).") from None
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"device={device!r} but this machine has no CUDA device; use device=cpu.")
+    if parsed.type == "cuda" and parsed.index is not None and parsed.index >= torch.cuda.device_count():
+        raise ConfigError(f"device={device!r} but this machine has {torch.cuda.device_count()} CUDA device(s).")
+    return parsed
+
+
+def _check_resume(saved: Mapping[str, Any], current: Mapping[str, Any], frozen: Iterable[str]) -> None:
+    changed = {
+        key: (old, new) for key, (old, new) in _diff(_flatten(saved), _flatten(current)).items() if key != "resume"
+    }
+    refused = [key for key in changed if any(key == f or key.startswith(f"{f}.") for f in frozen)]
+    if refused:
+        details = ", ".join(f"{key}: {changed[key][0]!r} -> {changed[key][1]!r}" for key in refused)
+        raise ConfigError(
+            f"resume=true with changed settings the saved run cannot take ({details}); resume with the run's own "
+            "values, or start a new run (another run_dir or seed)."
+        )
+    if changed:
+        details = ", ".join(f"{key}: {old!r} -> {new!r}" for key, (old, new) in changed.items())
+        print(f"resuming with changed settings, applied from here on: {details}")
+
+
+def _flatten(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat = {}
+    for key, value in node.items():
+        if isinstance(value, Mapping):
+            flat |= _flatten(value, f"{prefix}{key}.")
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _diff(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
+    return {key: (old.get(key), new.get(key)) for key in sorted(set(old) | set(new)) if old.get(key) != new.get(key)}

@@ -1,0 +1,117 @@
+"""The recipes' worlds, tasks and product envs, from their ``env`` config sections."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from torchrl.envs import TransformedEnv
+
+from ..automata import LDGBA, authors_automaton
+from ..envs import (
+    PLPOMDP,
+    WAREHOUSE_EPISODES,
+    PaperSetting,
+    Warehouse,
+    make_product_env,
+    make_warehouse_env,
+    office_model,
+    office_setting,
+    paper_gridworld,
+    paper_setting,
+    warehouse_automaton,
+)
+from .configs import OFFICE, DQNConfig, EnvConfig, WarehouseConfig, WarehouseEnvConfig
+
+__all__ = ["make_task_env", "make_warehouse_stack", "run_length", "task_world", "warehouse_world"]
+
+
+def task_world(cfg: EnvConfig, *, start: Any = None) -> tuple[PLPOMDP, PaperSetting, LDGBA]:
+    """The world of ``cfg`` (a paper grid world or the office), its paper setting and the task's automaton.
+
+    ``start`` overrides the world's start distribution (e.g. the cell of the paper's verification runs).
+
+    Examples:
+        >>> from torchrl_ltl.training import EnvConfig
+        >>> model, setting, ldgba = task_world(EnvConfig(world="task", task="task2"))
+        >>> setting.formula, setting.max_steps, ldgba.num_sets
+        ('GF(a & F b) & G !c', 600, 2)
+    """
+    if cfg.world == OFFICE:
+        model = office_model(str(cfg.observation_setting), task=cfg.task, start=start)
+    else:
+        model = paper_gridworld(str(cfg.world), dynamic=None if cfg.dynamic is None else str(cfg.dynamic), start=start)
+    setting = model.metadata["paper"]
+    if cfg.automaton == "authors":
+        ldgba = authors_automaton(cfg.task, model.aps)
+    else:
+        ldgba = LDGBA.from_ltl(setting.tasks.get(cfg.task, cfg.task), aps=model.aps)
+    return model, setting, ldgba
+
+
+def run_length(config: DQNConfig | WarehouseConfig) -> int:
+    """The run's length: ``collector.total_frames``, or the paper's episodes × episode length when null.
+
+    Examples:
+        >>> from torchrl_ltl.training import DQNConfig, load_config
+        >>> run_length(load_config({"collector": {"total_frames": None}}, DQNConfig))  # Task 2: 15,000 x 600
+        9000000
+    """
+    if config.collector.total_frames is not None:
+        return config.collector.total_frames
+    env = config.env
+    if isinstance(env, WarehouseEnvConfig):
+        return WAREHOUSE_EPISODES * env.max_steps
+    if env.world == OFFICE:
+        setting = office_setting(str(env.observation_setting), task=env.task)
+    else:
+        setting = paper_setting(str(env.world), dynamic=None if env.dynamic is None else str(env.dynamic))
+    return setting.episodes * (env.max_steps or setting.max_steps)
+
+
+def make_task_env(
+    cfg: EnvConfig, model: PLPOMDP, ldgba: LDGBA, *, num_envs: int, max_steps: int, seed: int,
+    device: torch.device | str = "cpu",
+) -> TransformedEnv:  # fmt: skip
+    """The product env of ``cfg``: world × automaton, observation window and history."""
+    return make_product_env(
+        model,
+        ldgba,
+        num_envs=num_envs,
+        obs_window=cfg.obs_window,
+        history=None if cfg.history is None else str(cfg.history),
+        history_size=None if cfg.history is None else cfg.history_size,
+        reward=cfg.reward,
+        reward_mode=str(cfg.reward_mode),
+        epsilon=str(cfg.epsilon),
+        epsilon_prob=cfg.epsilon_prob,
+        max_steps=max_steps,
+        seed=seed,
+        device=device,
+    )
+
+
+def warehouse_world(cfg: WarehouseEnvConfig) -> tuple[Warehouse, LDGBA]:
+    """The paper's warehouse map with the config's noise, and each agent's task automaton."""
+    world = Warehouse(move_success=cfg.move_success, observe_correct=cfg.observe_correct)
+    ldgba = warehouse_automaton() if cfg.task is None else LDGBA.from_ltl(cfg.task, aps=world.aps)
+    return world, ldgba
+
+
+def make_warehouse_stack(
+    cfg: WarehouseEnvConfig, world: Warehouse, ldgba: LDGBA, *, num_envs: int, seed: int,
+    device: torch.device | str = "cpu",
+) -> TransformedEnv:  # fmt: skip
+    """The warehouse stack: per-agent products, observation windows, q histories and the partner message."""
+    return make_warehouse_env(
+        num_envs,
+        task=ldgba,
+        obs_window=cfg.obs_window,
+        history_size=cfg.history_size,
+        reward=cfg.reward,
+        reward_mode=str(cfg.reward_mode),
+        max_steps=cfg.max_steps,
+        world=world,
+        seed=seed,
+        device=device,
+    )
