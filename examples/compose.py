@@ -1,7 +1,7 @@
 """The pieces by hand: a world, an LTL task, the product env with the agent's memories, a DQN, the oracle ratio.
 
 Run from the repository root:
-    python examples/compose.py                  # trains 307,200 frames on a 5 x 5 map, about a minute
+    python examples/compose.py                  # trains 307,200 frames on a 5 x 5 map, under a minute
     python examples/compose.py --frames 4096    # the same pieces in a few seconds (far from trained)
 
 1. A PL-POMDP world: your own map, with the paper's motion noise (0.9 intended move) and observation noise

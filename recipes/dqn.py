@@ -36,7 +36,6 @@ from torchrl_ltl.training import (
     DQNConfig,
     DQNLearner,
     Trainer,
-    finish_run,
     load_config,
     make_collector,
     make_replay_buffer,
@@ -48,6 +47,9 @@ from torchrl_ltl.training import (
     task_world,
     torch_threads,
 )
+
+#: The evaluation metrics printed after each evaluation and in the final summary line.
+SUMMARY = ("return_mean", "ratio_to_oracle", "trap_rate")
 
 
 def train(cfg: DictConfig) -> dict:
@@ -95,19 +97,19 @@ def train(cfg: DictConfig) -> dict:
     collector = make_collector(train_env, TensorDictSequential(actor, egreedy), config.collector, device=config.device)
 
     # The training loop: logging, evaluations (the best policy kept), checkpoints, SIGINT/SIGTERM.
-    def run_evaluation(episodes: int) -> dict:
+    def evaluate_greedy(episodes: int) -> dict:
         return evaluate(eval_env, actor, episodes=episodes, steps=eval_steps, seed=config.eval.seed,
                         oracle=oracle_return)  # fmt: skip
 
     trainer = Trainer(config, run, collector=collector, buffer=buffer, store=store, learners=[learner],
-                      explorers=[egreedy], schedule=schedule, total_frames=total_frames, evaluate=run_evaluation,
-                      score_key="ratio_to_oracle", describe=describe, best_policy=actor)  # fmt: skip
+                      explorers=[egreedy], schedule=schedule, total_frames=total_frames, evaluate=evaluate_greedy,
+                      score_key="ratio_to_oracle", describe=SUMMARY, best_policy=actor)  # fmt: skip
     result = trainer.run()
     if result.signal is not None:
         return {"signal": result.signal, "frames": result.progress["frames"]}
 
     # Outputs: final evaluation, model, metrics, figures.
-    final = run_evaluation(config.eval.final_episodes) if config.eval.final_episodes else None
+    final = trainer.run_evaluation(config.eval.final_episodes) if config.eval.final_episodes else None
     torch.save({"actor": actor.state_dict(), "config": run.record}, run.run_dir / "model.pt")
     score = paper_score(result.episode_returns, block=setting.curve_block)
     metrics = {
@@ -118,40 +120,25 @@ def train(cfg: DictConfig) -> dict:
         "train_paper_score": score if math.isfinite(score) else None,
         "episode_returns": [round(r, 2) for r in result.episode_returns],
     }  # fmt: skip
-    logger, frames = trainer.logger, result.progress["frames"]
+    figures = {}
     if config.outputs.figures:
         paper = None if config.paper_result is None else {config.name: config.paper_result}
         title = f"{config.name}, seed {config.seed}: training episodes (ε-greedy)"
-        curve = plot_reward_curves({config.name: result.episode_returns}, oracle=oracle_return, paper=paper,
-                                   title=title)  # fmt: skip
-        curve.savefig(run.run_dir / "reward_curve.png", dpi=120)
-        logger.log_figure("figures/reward_curve", curve, step=frames)
+        figures["reward_curve"] = plot_reward_curves({config.name: result.episode_returns}, oracle=oracle_return,
+                                                     paper=paper, title=title)  # fmt: skip
     if config.outputs.figures and "grid" in model.metadata:  # the office's path: recipes/bullet_office.py
         # The path figure starts where the paper's verification runs start, when it says.
         path_model, _, path_ldgba = task_world(config.env, start=setting.eval_start)
         path = record_path(make_env(1, config.eval.seed, path_model, path_ldgba), actor,
                            steps=config.outputs.path_steps or max_steps, seed=config.eval.seed)  # fmt: skip
-        figure = plot_grid_path(model.metadata["grid"], path, title=f"{config.name}: greedy path, reward "
-                                f"{path.reward:,.0f}")  # fmt: skip
-        figure.savefig(run.run_dir / "path.png", dpi=120)
-        logger.log_figure("figures/path", figure, step=frames)
-    if final is not None:
-        logger.log({f"final/{k}": v for k, v in final.items() if isinstance(v, (int, float)) and k != "frames"},
-                   step=frames)  # fmt: skip
-    finish_run(run, logger, metrics)
-    return metrics
-
-
-def describe(evaluation: dict) -> str:
-    ratio = evaluation.get("ratio_to_oracle")
-    return (f"eval frames={evaluation['frames']} seconds={evaluation['seconds']:.0f} "
-            f"return={evaluation['return_mean']:.1f} ratio={'-' if ratio is None else f'{ratio:.3f}'} "
-            f"trap={evaluation['trap_rate']:.3f}")  # fmt: skip
+        title = f"{config.name}: greedy path, reward {path.reward:,.0f}"
+        figures["path"] = plot_grid_path(model.metadata["grid"], path, title=title)
+    return trainer.finish(metrics, figures)
 
 
 @hydra.main(config_path="config", config_name="quickstart", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    sys.exit(report(train(cfg), ("return_mean", "ratio_to_oracle", "accepting_mean", "trap_rate")))
+    sys.exit(report(train(cfg), SUMMARY))
 
 
 if __name__ == "__main__":

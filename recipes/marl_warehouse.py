@@ -44,7 +44,6 @@ from torchrl_ltl.training import (
     DQNLearner,
     Trainer,
     WarehouseConfig,
-    finish_run,
     load_config,
     make_collector,
     make_replay_buffer,
@@ -58,6 +57,8 @@ from torchrl_ltl.training import (
 )
 
 GROUP = "agents"
+#: The evaluation metrics printed after each evaluation and in the final summary line.
+SUMMARY = ("delivered", "oracle_delivered", "delivered_ratio", "collisions")
 
 
 def train(cfg: DictConfig) -> dict:
@@ -105,20 +106,20 @@ def train(cfg: DictConfig) -> dict:
     collector = make_collector(train_env, explore, config.collector, device=config.device)
 
     # The training loop: logging, evaluations (the best pair of policies kept), checkpoints, SIGINT/SIGTERM.
-    def run_evaluation(episodes: int) -> dict:
+    def evaluate_greedy(episodes: int) -> dict:
         return evaluate_agents(eval_env, greedy, episodes=episodes, steps=max_steps, seed=config.eval.seed,
                                oracle=oracle)  # fmt: skip
 
     trainer = Trainer(config, run, collector=collector, buffer=buffer, store=store, learners=learners,
-                      explorers=egreedy, schedule=schedule, total_frames=total_frames, evaluate=run_evaluation,
-                      score_key="delivered_ratio", describe=describe, best_policy=torch.nn.ModuleList(actors),
+                      explorers=egreedy, schedule=schedule, total_frames=total_frames, evaluate=evaluate_greedy,
+                      score_key="delivered_ratio", describe=SUMMARY, best_policy=torch.nn.ModuleList(actors),
                       return_key=(GROUP, "episode_reward"))  # fmt: skip
     result = trainer.run()
     if result.signal is not None:
         return {"signal": result.signal, "frames": result.progress["frames"]}
 
     # Outputs: final evaluation, models, metrics, figures.
-    final = run_evaluation(config.eval.final_episodes) if config.eval.final_episodes else None
+    final = trainer.run_evaluation(config.eval.final_episodes) if config.eval.final_episodes else None
     torch.save({"actors": [actor.state_dict() for actor in actors], "config": run.record}, run.run_dir / "model.pt")
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle": oracle,
@@ -127,47 +128,24 @@ def train(cfg: DictConfig) -> dict:
         "evaluations": result.evaluations,
         "episode_rewards": [[round(r, 2) for r in rewards] for rewards in result.episode_returns],
     }  # fmt: skip
-    logger, frames = trainer.logger, result.progress["frames"]
-    if config.outputs.figures:
-        team = [sum(rewards) for rewards in result.episode_returns]
-        title = f"{config.name}, seed {config.seed}: training episodes (ε-greedy)"
-        curve = plot_reward_curves({"team (agent 0 + agent 1)": team}, ylabel="team reward per episode",
-                                   oracle=None if oracle is None else oracle["return_mean"], title=title)  # fmt: skip
-        curve.savefig(run.run_dir / "reward_curve.png", dpi=120)
-        paths = record_agent_paths(make_env(1, config.eval.seed), greedy, steps=config.outputs.path_steps,
-                                   seed=config.eval.seed)  # fmt: skip
-        delivered = [int(d) for d in np.asarray(paths.delivered).sum(0)]
-        title = (f"{config.name}: greedy paths, agent 0 red, agent 1 yellow; boxes delivered {delivered} "
-                 f"in {len(paths.states) - 1} steps")  # fmt: skip
-        figure = plot_agent_paths(world, paths, rounds=config.outputs.path_rounds, title=title)
-        figure.savefig(run.run_dir / "paths.png", dpi=120)
-        logger.log_figure("figures/reward_curve", curve, step=frames)
-        logger.log_figure("figures/paths", figure, step=frames)
-    if final is not None:
-        logger.log(_final_scalars(final), step=frames)
-    finish_run(run, logger, metrics)
-    return metrics
-
-
-def _final_scalars(final: dict) -> dict:
-    out = {}
-    for key, value in final.items():
-        values = value if isinstance(value, (list, tuple)) else [value]
-        if key != "frames" and all(isinstance(v, (int, float)) for v in values):
-            out |= {f"final/{key}" + (f"_{i}" if len(values) > 1 else ""): v for i, v in enumerate(values)}
-    return out
-
-
-def describe(evaluation: dict) -> str:
-    delivered = "/".join(f"{d:.2f}" for d in evaluation["delivered"])
-    ratio = evaluation.get("delivered_ratio")
-    return (f"eval frames={evaluation['frames']} seconds={evaluation['seconds']:.0f} boxes/agent={delivered} "
-            f"ratio={'-' if ratio is None else f'{ratio:.3f}'} collisions={evaluation['collisions']}")  # fmt: skip
+    if not config.outputs.figures:
+        return trainer.finish(metrics)
+    team = [sum(rewards) for rewards in result.episode_returns]
+    title = f"{config.name}, seed {config.seed}: training episodes (ε-greedy)"
+    curve = plot_reward_curves({"team (agent 0 + agent 1)": team}, title=title, ylabel="team reward per episode",
+                               oracle=None if oracle is None else oracle["return_mean"])  # fmt: skip
+    paths = record_agent_paths(make_env(1, config.eval.seed), greedy, steps=config.outputs.path_steps,
+                               seed=config.eval.seed)  # fmt: skip
+    delivered = [int(d) for d in np.asarray(paths.delivered).sum(0)]
+    title = (f"{config.name}: greedy paths, agent 0 red, agent 1 yellow; boxes delivered {delivered} "
+             f"in {len(paths.states) - 1} steps")  # fmt: skip
+    figure = plot_agent_paths(world, paths, rounds=config.outputs.path_rounds, title=title)
+    return trainer.finish(metrics, {"reward_curve": curve, "paths": figure})
 
 
 @hydra.main(config_path="config", config_name="marl_warehouse", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    sys.exit(report(train(cfg), ("delivered", "oracle_delivered", "delivered_ratio", "collisions")))
+    sys.exit(report(train(cfg), SUMMARY))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 # Quickstart: the paper's Task 2 grid, GF(a & F b) & G !c, with Spot's LDGBA (one state with an acceptance set
 # for a and one for b, paid by the frontier reward), a window of 5 noisy observations and the q history.
-# About a minute and a half on one CPU thread; the paper-scale run of the same task is task2_static_q_spot.
+# One and a half to two and a half minutes on one CPU thread; the same task at paper scale: task2_static_q_spot.
 # What makes it fast, against that run: 200-step episodes (the oracle is computed for the same length),
 # 5-step returns, two updates per collected batch instead of eight, soft target updates.
 defaults:

@@ -49,8 +49,9 @@ def test_path_with_frontier_colours_by_visited_sets():
     fig = plot_grid_path(model.metadata["grid"], path)
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     states, markers = legend[:-2], legend[-2:]
-    assert states == sorted(states) and all(text.startswith("q0, visited") for text in states)
+    assert states[0] == "q0, no set visited" and {"q0, set 0 visited", "q0, set 1 visited"} & set(states)
     assert markers == ["start", "end"] and "acceptance sets visited" in fig.axes[0].get_legend().get_title().get_text()
+    assert fig.axes[0].get_title().startswith("greedy episode")
 
 
 def test_path_skips_epsilon_steps():

@@ -64,8 +64,8 @@ def test_oracle_completes_a_task1_round_without_entering_s(bullet_recipe, bullet
     out = tmp_path / "out"
     assert json.loads((out / "metrics.json").read_text()) == metrics
     assert (out / "path.png").stat().st_size > 10_000
-    gif = Image.open(out / "animation.gif")
-    assert gif.n_frames > 4 and gif.size == (96, 96)
+    with Image.open(out / "animation.gif") as gif:
+        assert gif.n_frames > 4 and gif.size == (96, 96)
     assert (out / "logs" / "bullet_office-office_task1_4dir-oracle" / "scalars" / "bullet" / "rounds.csv").is_file()
 
 

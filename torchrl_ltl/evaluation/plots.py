@@ -104,6 +104,16 @@ def plot_reward_curves(
         colours[label] = colour
         ax.plot(episodes, smooth, color=colour, lw=2, label=label)
         ax.plot(episodes, points, color=colour, lw=0.6, alpha=0.3)
+    # What the two line styles are, once for all curves: the legend says it, not only the caption.
+    ax.plot([], [], color="grey", lw=2, label=f"solid: moving average of {sma} points")
+    ax.plot(
+        [],
+        [],
+        color="grey",
+        lw=0.6,
+        alpha=0.5,
+        label=f"faint: {block}-episode means" if block > 1 else "faint: episodes",
+    )
     if oracle is not None:
         ax.axhline(oracle, color="k", ls="--", lw=1, label=f"oracle (fully observable) {oracle:,.0f}")
     papers = paper if isinstance(paper, Mapping) else ({} if paper is None else {"paper": paper})
@@ -178,8 +188,8 @@ def plot_grid_path(grid, path: GridPath, *, title: str | None = None, jitter: fl
     Moves are drawn between cell centres, shifted by a small random offset per step so that repeated
     passes through a cell stay visible; the start is a star, the end a cross; ε-jumps draw nothing. The
     colour of the move from ``states[t]`` is the automaton state ``q[t]`` (with the frontier's
-    visited-sets bitmask when the path has one: the frontier automaton of ``GF(a & F b)`` has a single
-    state, its progress is in ``visited``).
+    visited acceptance sets when the path has them: the frontier automaton of ``GF(a & F b)`` has a single
+    state, its progress is in ``visited``). The legend names the colours and the start and end markers.
 
     Args:
         grid: a :class:`~torchrl_ltl.envs.GridWorld` (``model.metadata["grid"]`` of the paper's worlds).
@@ -221,7 +231,7 @@ def plot_grid_path(grid, path: GridPath, *, title: str | None = None, jitter: fl
     offsets = np.random.default_rng(seed).uniform(-jitter, jitter, size=cells.shape)
     points = cells + offsets
     keys = list(zip(path.q, path.visited or [None] * len(path.q), strict=True))
-    names = {key: f"q{key[0]}" if key[1] is None else f"q{key[0]}, visited {key[1]:0b}" for key in keys}
+    names = {key: f"q{key[0]}" if key[1] is None else f"q{key[0]}, {_sets(key[1])}" for key in keys}
     order = sorted(set(keys), key=lambda k: (k[0], -1 if k[1] is None else k[1]))
     handles = {}
     for t in range(len(path.states) - 1):
@@ -233,8 +243,16 @@ def plot_grid_path(grid, path: GridPath, *, title: str | None = None, jitter: fl
     (start,) = ax.plot(points[0, 1], points[0, 0], marker="*", ms=14, color="k", ls="none")
     (end,) = ax.plot(points[-1, 1], points[-1, 0], marker="x", ms=10, mew=2, color="k", ls="none")
     shown = [key for key in order if key in handles]
-    title = "automaton state" if all(k[1] is None for k in shown) else "automaton state,\nacceptance sets visited"
+    heading = (
+        "automaton state" if all(k[1] is None for k in shown) else "automaton state and the\nacceptance sets visited"
+    )
     ax.legend([*(handles[k] for k in shown), start, end], [*(names[k] for k in shown), "start", "end"], fontsize=8,
-              loc="upper left", bbox_to_anchor=(1.01, 1.0), title=title)  # fmt: skip
+              loc="upper left", bbox_to_anchor=(1.01, 1.0), title=heading)  # fmt: skip
     ax.set_title(title or f"greedy episode, {len(path.states) - 1} steps, reward {path.reward:,.0f}")
     return fig
+
+
+def _sets(visited: int) -> str:
+    """The frontier's visited-sets bitmask in words: ``"sets 0, 1 visited"``, ``"no set visited"``."""
+    sets = [str(i) for i in range(visited.bit_length()) if visited >> i & 1]
+    return f"set{'s' if len(sets) > 1 else ''} {', '.join(sets)} visited" if sets else "no set visited"

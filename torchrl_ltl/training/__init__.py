@@ -44,11 +44,11 @@ from .configs import (
 from .exploration import EPSILON_SCHEDULES, EpsilonSchedule
 from .learner import DQNLearner, LearnerGroup
 from .loggers import LOGGER_BACKENDS, WANDB_MODES, RunLogger, wandb_credentials_available, wandb_offline
-from .loop import Trainer, TrainResult
-from .run import RunStart, exit_code, finish_run, report, resolve_device, start_run
+from .loop import Trainer, TrainResult, describe, flat_scalars
+from .run import RunStart, exit_code, report, resolve_device, start_run
 from .seeding import seed_everything
 from .threads import torch_threads
-from .validation import config_dict, load_config
+from .validation import config_dict, flatten, load_config
 from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, warehouse_world
 
 register_configs()
@@ -88,8 +88,10 @@ __all__ = [
     "WarehouseNetworkConfig",
     "annealing_frames",
     "config_dict",
+    "describe",
     "exit_code",
-    "finish_run",
+    "flat_scalars",
+    "flatten",
     "load_best_policy",
     "load_config",
     "make_collector",

@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 
 from .builders import annealing_frames
 from .configs import DQNConfig
-from .validation import config_dict, load_config
+from .validation import config_dict, flatten, load_config
 from .worlds import run_length
 
 __all__ = ["reproduce_command"]
@@ -54,19 +54,9 @@ def reproduce_command(
 
 def _effective(config: Any, length: int) -> dict[str, Any]:
     """The config as dotted keys, with the annealing frames it gives a run of ``length`` frames."""
-    flat = _flatten(config_dict(config))
+    flat = flatten(config_dict(config))
     flat["exploration.annealing_frames"] = annealing_frames(config.exploration, length)
     flat.pop("exploration.annealing_fraction")
-    return flat
-
-
-def _flatten(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in node.items():
-        if isinstance(value, Mapping):
-            flat |= _flatten(value, f"{prefix}{key}.")
-        else:
-            flat[f"{prefix}{key}"] = value
     return flat
 
 

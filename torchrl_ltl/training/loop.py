@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -24,7 +25,7 @@ from .learner import DQNLearner, LearnerGroup
 from .loggers import RunLogger
 from .run import RunStart
 
-__all__ = ["TrainResult", "Trainer"]
+__all__ = ["TrainResult", "Trainer", "describe", "flat_scalars"]
 
 
 @dataclass
@@ -62,7 +63,7 @@ class Trainer:
         total_frames: the run's length.
         evaluate: ``episodes -> metrics`` of the greedy policy (``return_mean`` and ``score_key`` among them).
         score_key: the evaluation metric that ranks policies (``ratio_to_oracle``); ``return_mean`` when absent.
-        describe: one line about an evaluation, printed after each.
+        describe: the evaluation metrics printed in one line after each evaluation (see :func:`describe`).
         best_policy: the module whose weights are the policy (saved when an evaluation beats the best).
         return_key: the per-episode return in the collector's batches (RewardSum's out_key, under ``"next"``).
     """
@@ -78,7 +79,7 @@ class Trainer:
     total_frames: int
     evaluate: Callable[[int], dict[str, Any]]
     score_key: str
-    describe: Callable[[dict[str, Any]], str]
+    describe: Sequence[str]
     best_policy: torch.nn.Module
     return_key: Any = "episode_reward"
     progress: dict[str, Any] = field(
@@ -178,8 +179,8 @@ class Trainer:
                 if every.reached("eval", progress["frames"], cfg.eval.interval_frames) or done:
                     evaluation = self.run_evaluation(cfg.eval.episodes)
                     history["evaluations"].append(evaluation)
-                    self.logger.log(_flat("eval", evaluation), step=progress["frames"])
-                    tqdm.write(self.describe(evaluation))
+                    self.logger.log(flat_scalars("eval", evaluation), step=progress["frames"])
+                    tqdm.write(describe(evaluation, self.describe))
                     if history["best"] is None or self.score(evaluation) > self.score(history["best"]):
                         history["best"] = evaluation
                         save_best_policy(self.start.run_dir, self.best_policy, evaluation)
@@ -207,6 +208,23 @@ class Trainer:
             train_seconds=train_seconds,
         )
 
+    def finish(self, metrics: dict[str, Any], figures: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The run's end: each figure saved as ``<run_dir>/<name>.png`` and logged (``figures/<name>``), the final
+        evaluation and ``model.pt`` (a W&B model artifact) logged, the logger closed, ``metrics.json`` written.
+        Returns ``metrics``."""
+        run_dir, frames = self.start.run_dir, self.progress["frames"]
+        for name, figure in (figures or {}).items():
+            figure.savefig(run_dir / f"{name}.png", dpi=120)
+            self.logger.log_figure(f"figures/{name}", figure, step=frames)
+        if metrics.get("final") is not None:
+            self.logger.log(flat_scalars("final", metrics["final"]), step=frames)
+        model = f"{metrics['name']}-seed{metrics['seed']}-model"
+        self.logger.log_model(run_dir / "model.pt", model, metadata={"frames": frames})
+        self.logger.close()
+        (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1))
+        print(f"outputs in {run_dir}: metrics.json, model.pt, best_policy/, checkpoint/, figures, logs/")
+        return metrics
+
     def _set_epsilon(self) -> float:
         for module in self.explorers:
             eps = self.schedule.apply(module, self.progress["frames"], self.progress["episodes"])
@@ -221,7 +239,7 @@ class Trainer:
             if window:
                 scalars[f"train/loss_{i}" if several else "train/loss"] = float(torch.stack(window).mean())
         if returns:
-            scalars |= _flat("train", {"episode_reward": np.mean(returns, axis=0).tolist()})
+            scalars |= flat_scalars("train", {"episode_reward": np.mean(returns, axis=0).tolist()})
         return scalars
 
     def _update_bar(self, bar: tqdm, frames: int, eps: float) -> None:
@@ -256,8 +274,13 @@ def _finished_returns(batch: TensorDictBase, key: Any) -> list[Any]:
     return returns[done].tolist()
 
 
-def _flat(prefix: str, metrics: Mapping[str, Any]) -> dict[str, float]:
-    """Logger scalars: numbers as ``<prefix>/<name>``, per-agent lists as ``<prefix>/<name>_<agent>``."""
+def flat_scalars(prefix: str, metrics: Mapping[str, Any]) -> dict[str, float]:
+    """Logger scalars of a metrics dict: numbers as ``<prefix>/<name>``, per-agent lists as ``<prefix>/<name>_<agent>``.
+
+    Examples:
+        >>> flat_scalars("eval", {"frames": 512, "return_mean": 3.5, "delivered": (1.0, 2.0), "note": "x"})
+        {'eval/return_mean': 3.5, 'eval/delivered_0': 1.0, 'eval/delivered_1': 2.0}
+    """
     out = {}
     for key, value in metrics.items():
         if isinstance(value, (list, tuple)):
@@ -265,3 +288,25 @@ def _flat(prefix: str, metrics: Mapping[str, Any]) -> dict[str, float]:
         elif isinstance(value, (int, float)) and not isinstance(value, bool) and key != "frames":
             out[f"{prefix}/{key}"] = float(value)
     return out
+
+
+def describe(evaluation: Mapping[str, Any], keys: Sequence[str]) -> str:
+    """One line about an evaluation: its frames and seconds, then ``keys`` (per-agent values joined by ``/``).
+
+    Examples:
+        >>> describe({"frames": 512, "seconds": 3.2, "ratio_to_oracle": 0.91234, "delivered": [1.5, 2.0]},
+        ...          ["ratio_to_oracle", "delivered", "trap_rate"])
+        'eval frames=512 seconds=3 ratio_to_oracle=0.912 delivered=1.500/2.000 trap_rate=-'
+    """
+
+    def text(value: Any) -> str:
+        if value is None:
+            return "-"
+        if isinstance(value, (list, tuple)):
+            return "/".join(text(v) for v in value)
+        if isinstance(value, float):
+            return f"{value:.3f}" if abs(value) < 100 else f"{value:,.1f}"
+        return str(value)
+
+    items = " ".join(f"{key}={text(evaluation.get(key))}" for key in keys)
+    return f"eval frames={evaluation['frames']} seconds={evaluation['seconds']:.0f} {items}"

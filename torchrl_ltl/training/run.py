@@ -15,11 +15,10 @@ import torch
 from ..errors import ConfigError
 from .checkpoint import RunCheckpoint
 from .configs import ExperimentConfig
-from .loggers import RunLogger
 from .seeding import seed_everything
-from .validation import config_dict
+from .validation import config_dict, flatten
 
-__all__ = ["RunStart", "exit_code", "finish_run", "report", "resolve_device", "start_run"]
+__all__ = ["RunStart", "exit_code", "report", "resolve_device", "start_run"]
 
 
 @dataclass(frozen=True)
@@ -71,15 +70,6 @@ def start_run(config: ExperimentConfig) -> RunStart:
     return RunStart(run_dir=run_dir, resume_from=resume_from, record=record, started=started)
 
 
-def finish_run(run: RunStart, logger: RunLogger, metrics: Mapping[str, Any]) -> None:
-    """Log ``model.pt`` as a model artifact, close the logger, write ``metrics.json``, say where outputs went."""
-    name = f"{metrics['name']}-seed{metrics['seed']}-model"
-    logger.log_model(run.run_dir / "model.pt", name, metadata={"frames": metrics["frames"]})
-    logger.close()
-    (run.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    print(f"outputs in {run.run_dir}: metrics.json, model.pt, best_policy/, checkpoint/, figures, logs/")
-
-
 def report(metrics: Mapping[str, Any], keys: Sequence[str]) -> int:
     """Print a run's one-line JSON summary (``keys`` of its final evaluation); return the exit status.
 
@@ -129,7 +119,7 @@ def resolve_device(device: str) -> torch.device:
 
 def _check_resume(saved: Mapping[str, Any], current: Mapping[str, Any], frozen: Iterable[str]) -> None:
     changed = {
-        key: (old, new) for key, (old, new) in _diff(_flatten(saved), _flatten(current)).items() if key != "resume"
+        key: (old, new) for key, (old, new) in _diff(flatten(saved), flatten(current)).items() if key != "resume"
     }
     refused = [key for key in changed if any(key == f or key.startswith(f"{f}.") for f in frozen)]
     if refused:
@@ -141,16 +131,6 @@ def _check_resume(saved: Mapping[str, Any], current: Mapping[str, Any], frozen: 
     if changed:
         details = ", ".join(f"{key}: {old!r} -> {new!r}" for key, (old, new) in changed.items())
         print(f"resuming with changed settings, applied from here on: {details}")
-
-
-def _flatten(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat = {}
-    for key, value in node.items():
-        if isinstance(value, Mapping):
-            flat |= _flatten(value, f"{prefix}{key}.")
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
 
 
 def _diff(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:

@@ -12,7 +12,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from ..errors import ConfigError
 
-__all__ = ["config_dict", "load_config"]
+__all__ = ["config_dict", "flatten", "load_config"]
 
 T = TypeVar("T")
 
@@ -68,6 +68,22 @@ def config_dict(config: Any) -> dict[str, Any]:
         'frontier'
     """
     return OmegaConf.to_container(OmegaConf.structured(config), resolve=True, enum_to_str=True)
+
+
+def flatten(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested config record as dotted keys.
+
+    Examples:
+        >>> flatten({"optim": {"lr": 0.1}, "seed": 0})
+        {'optim.lr': 0.1, 'seed': 0}
+    """
+    flat: dict[str, Any] = {}
+    for key, value in node.items():
+        if isinstance(value, Mapping):
+            flat |= flatten(value, f"{prefix}{key}.")
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
 
 
 def _check(node: Any, prefix: str) -> None:
