@@ -11,7 +11,7 @@ collects per episode from the reset distribution (no sampling). Reward 10 per re
 transition; entering the rejecting sink ends the episode.
 
 Columns:
-    run             world and task; ``authors`` = the hand-written automaton of paper-facts.md
+    run             world and task; ``authors`` = the authors' hand-written automaton
     Q/sets/eps      automaton states, acceptance sets, ε-jumps
     mode            product reward mode (the one that rewards the task as the paper means it on this
                     automaton; ``--all-modes`` prints every mode)
@@ -21,7 +21,7 @@ Columns:
     trap            probability that an episode enters the rejecting sink
     sweeps          value-iteration sweeps to ``--tol``
     VI s, eval s    wall time of building the oracle (value iteration) and of the exact evaluation, one thread
-    reference       paper-facts.md's independently computed optimum, where it lists one
+    reference       an optimum computed independently from the authors' code, where there is one
 
 The oracle sees the world state, so the two office observation settings share one optimum; what differs
 is how much of it a learner that sees only observations can reach.

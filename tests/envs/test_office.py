@@ -52,7 +52,7 @@ def test_four_direction_observations():
     assert model.num_observations == 13 and model.num_features == 16
     assert model.observations.eq(model.observations.max(-1, keepdim=True).values).sum(-1).eq(1).all()
     index = model.observations.argmax(-1)
-    # Aliasing of paper-facts.md: (0,0)/(3,0) share one observation, (1,0)/(2,0)/(2,2) another, the rest unique.
+    # The authors' office map aliases (0,0)/(3,0) and (1,0)/(2,0)/(2,2); every other cell is seen uniquely.
     groups = {}
     for cell in range(16):
         groups.setdefault(int(index[cell]), []).append(divmod(cell, 4))

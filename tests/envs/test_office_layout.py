@@ -16,7 +16,7 @@ from torchrl_ltl.envs._office_layout import (
 )
 from torchrl_ltl.errors import ConfigError, MalformedMapError, ProbabilityError
 
-# Typed again from ../shared/notes/paper-facts.md, not copied from the module, so a typo in either shows.
+# Typed again from the authors' office code, not copied from the module, so a typo in either shows.
 PAPER_TABLE = [
     "WWDN WHDD WWDD WDWD",
     "WWDW HHDD WWWD DWWW",

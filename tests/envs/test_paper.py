@@ -1,4 +1,5 @@
-"""The paper's grid worlds: cell sets (paper-facts.md), start distributions, noise rows, events, settings."""
+"""The paper's grid worlds: cell sets (the paper and the authors' code), start distributions, noise rows, events,
+settings."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ def block(rows, cols) -> set[tuple[int, int]]:
     return {(r, c) for r in rows for c in cols}
 
 
-# (row, col) from ../shared/notes/paper-facts.md.
+# (row, col), typed again from the paper's maps and the authors' code.
 GOAL_B = block((0, 1), (4, 5)) | block((4, 5), (0, 1)) | block((4, 5), (4, 5)) | block((4, 5), (8, 9))
 GOAL_B |= block((8, 9), (4, 5))
 TASK_B = block((0, 1), (0, 1)) | block((8, 9), (8, 9))

@@ -25,7 +25,7 @@ ACTIONS: tuple[tuple[str, tuple[int, int]], ...] = (
 #: The moves an action of :class:`GridWorld` may make: the four neighbours, or ``(0, 0)`` to stay.
 MOVES = frozenset({(-1, 0), (1, 0), (0, -1), (0, 1), (0, 0)})
 
-#: The two models of dynamic events (``../shared/notes/paper-facts.md``): ``swap`` is the paper's text
+#: The two models of dynamic events: ``swap`` is the paper's text
 #: (an event occurs at its own cells w.p. p, and at the other events' cells w.p. 1 - p), ``suppress``
 #: the authors' code (the own event w.p. p, no event w.p. 1 - p).
 DYNAMIC_MODELS = ("swap", "suppress")

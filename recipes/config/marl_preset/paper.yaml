@@ -1,5 +1,5 @@
 # @package _global_
-# The authors' learning settings (paper-facts.md "Learning settings"; the warehouse paper: 30,000 episodes x 300
+# The authors' learning settings (from their code; the warehouse paper: 30,000 episodes x 300
 # steps) on top of recipes/config/marl_warehouse.yaml: `python recipes/marl_warehouse.py marl_preset=paper`.
 # World, task, windows and networks are already the paper's. Slow by design: one env, one batch of 32 per 32
 # steps, 9 M joint steps.

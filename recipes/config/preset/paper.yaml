@@ -1,5 +1,5 @@
 # @package _global_
-# The authors' learning settings (paper-facts.md "Learning settings"), on top of any experiment:
+# The authors' learning settings (from their code), on top of any experiment:
 # `python recipes/dqn.py --config-name task2_static_q preset=paper`. World, task, windows and networks
 # are the experiment's (already the paper's). Slow by design: one env, one batch of 32 per 32 steps.
 env:
