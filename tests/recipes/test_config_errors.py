@@ -53,7 +53,8 @@ def _messages(error: BaseException | None) -> str:
         (["buffer.batch_size=4096"], r"buffer\.batch_size=4096 exceeds buffer\.size=1024"),
         (["eval.steps=601"], r"eval\.steps=601 exceeds env\.max_steps=600"),
         (["optim.lr=-1"], r"optim\.lr=-1\.0: expected a number in \(0, inf\)"),
-        (["seed=-1"], r"seed=-1: expected an integer in \[0, 9,223,372,036,854,775,807\]"),
+        (["seed=-1"], r"seed=-1: expected an integer in \[0, 4,294,967,295\]"),
+        (["seed=4294967296"], r"seed=4294967296: expected an integer in \[0, 4,294,967,295\]"),
         (["network.dual_lstm.mlp_cells=[32,0]"], r"network\.dual_lstm\.mlp_cells=\[32, 0\]: .* for each entry"),
         (["device=gpu"], r"device='gpu' is not a torch device"),
         (["+env.windows=3"], r"Key 'windows' not in 'EnvConfig' \(full key: env\.windows\)"),  # added, not ignored

@@ -4,7 +4,7 @@ and the product envs (world × task automaton × the agent's memories) built in 
 from __future__ import annotations
 
 from ._office_layout import OBSERVATION_SETTINGS, OFFICE_APS, OFFICE_LAYOUT, OfficeLayout
-from .gridworld import ACTIONS, DEFAULT_LEGEND, DYNAMIC_MODELS, MOVES, Cell, GridWorld, dynamic_events
+from .gridworld import ACTIONS, DEFAULT_LEGEND, DYNAMIC_MODELS, MAX_TABLE_BYTES, MOVES, Cell, GridWorld, dynamic_events
 from .gym_adapter import GYM_IDS, PLPOMDPGymEnv, make_paper_gym_env, register_gym_envs
 from .office import (
     OFFICE_GYM_IDS,
@@ -47,6 +47,7 @@ __all__ = [
     "GYM_IDS",
     "GridWorld",
     "HISTORY_KINDS",
+    "MAX_TABLE_BYTES",
     "MOVES",
     "OBSERVATION_SETTINGS",
     "OFFICE_APS",

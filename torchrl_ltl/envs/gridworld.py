@@ -12,7 +12,16 @@ import torch
 from ..errors import ConfigError, MalformedMapError, ProbabilityError
 from .plpomdp import PLPOMDP, PROBABILITY_TOLERANCE
 
-__all__ = ["ACTIONS", "Cell", "DEFAULT_LEGEND", "DYNAMIC_MODELS", "GridWorld", "MOVES", "dynamic_events"]
+__all__ = [
+    "ACTIONS",
+    "Cell",
+    "DEFAULT_LEGEND",
+    "DYNAMIC_MODELS",
+    "GridWorld",
+    "MAX_TABLE_BYTES",
+    "MOVES",
+    "dynamic_events",
+]
 
 #: Action names and their (row, column) moves, in the paper's order.
 ACTIONS: tuple[tuple[str, tuple[int, int]], ...] = (
@@ -29,6 +38,9 @@ MOVES = frozenset({(-1, 0), (1, 0), (0, -1), (0, 1), (0, 0)})
 #: (an event occurs at its own cells w.p. p, and at the other events' cells w.p. 1 - p), ``suppress``
 #: the authors' code (the own event w.p. p, no event w.p. 1 - p).
 DYNAMIC_MODELS = ("swap", "suppress")
+#: Largest dense model :class:`GridWorld` builds by default (transitions ``[S, A, S]`` and observations ``[S, S]``,
+#: float64): 4 GiB, a 60 x 60 map uses 0.5 GiB.
+MAX_TABLE_BYTES = 4 * 2**30
 
 LabelSpec = Union[str, Sequence[str], Mapping[Any, float]]  # noqa: UP007 (a runtime alias on Python 3.10)
 
@@ -94,6 +106,15 @@ class Cell:
 
 #: Characters every map understands; a legend passed to :class:`GridWorld` extends (or overrides) these.
 DEFAULT_LEGEND: Mapping[str, Cell] = MappingProxyType({".": Cell(), "B": Cell(obstacle=True), "#": Cell(obstacle=True)})
+
+
+def _is_cell(value: object) -> bool:
+    """A ``(row, col)`` pair of integers (not booleans)."""
+    return (
+        isinstance(value, (tuple, list))
+        and len(value) == 2
+        and all(isinstance(x, int) and not isinstance(x, bool) for x in value)
+    )
 
 
 def dynamic_events(aps: Sequence[str], probability: float = 0.9, model: str = "swap") -> dict[str, Cell]:
@@ -172,10 +193,13 @@ class GridWorld:
         metadata: extra read-only information for ``model.metadata`` (which always has ``"grid"``: this).
         actions: ``(name, (d_row, d_col))`` pairs, one per action in action-id order; each move is one
             of :data:`MOVES`. Default :data:`ACTIONS`.
+        max_table_bytes: the largest dense model to allocate (:data:`MAX_TABLE_BYTES`); a bigger map is refused
+            before anything is allocated.
 
     Raises:
         MalformedMapError: unknown character, ragged rows, no cell to stand on, a start or reward naming
-            a character the legend or map lacks, an ``aps`` list missing a proposition of the legend.
+            a character the legend or map lacks, an ``aps`` list missing a proposition of the legend, a map whose
+            dense tables exceed ``max_table_bytes``.
         ConfigError: a malformed ``actions`` list.
 
     Examples:
@@ -204,6 +228,7 @@ class GridWorld:
         aps: Sequence[str] | None = None,
         metadata: Mapping[str, Any] | None = None,
         actions: Sequence[tuple[str, tuple[int, int]]] = ACTIONS,
+        max_table_bytes: int = MAX_TABLE_BYTES,
     ) -> None:
         self.actions = self._parse_actions(actions)
         self.legend = self._parse_legend(legend)
@@ -216,6 +241,7 @@ class GridWorld:
         )
         if not self.cells:
             raise MalformedMapError("the map has no cell an agent can stand on: every cell is an obstacle.")
+        self._check_size(max_table_bytes)
         self._state = {cell: s for s, cell in enumerate(self.cells)}
         self.aps = self._resolve_aps(aps)
         self.start = start
@@ -337,6 +363,17 @@ class GridWorld:
         return "\n".join(" ".join(row) for row in rows)
 
     # --- tables --------------------------------------------------------------------------------------
+    def _check_size(self, limit: int) -> None:
+        # The model's tables are dense: transitions [S, A, S] and observations [S, S] in float64.
+        states = len(self.cells)
+        needed = 8 * states * states * (len(self.actions) + 1)
+        if needed > limit:
+            raise MalformedMapError(
+                f"a {self.shape[0]}x{self.shape[1]} map ({states:,} free cells) needs {needed / 2**30:,.1f} GiB for "
+                f"its dense transition and observation tables, above max_table_bytes={limit:,} "
+                f"({limit / 2**30:.1f} GiB); use a smaller map, or raise max_table_bytes if the machine has the memory."
+            )
+
     def _free(self, r: int, c: int) -> bool:
         return 0 <= r < self.shape[0] and 0 <= c < self.shape[1] and not self.legend[self.grid[r][c]].obstacle
 
@@ -393,12 +430,15 @@ class GridWorld:
             cells = list(self.cells_of(start))
             if not cells:
                 raise MalformedMapError(f"start={start!r}: the legend has {start!r} but the map never uses it.")
-        elif len(start) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in start):
+        elif _is_cell(start):
             cells = [tuple(start)]
         else:
-            cells = [tuple(cell) for cell in start]
+            cells = [tuple(cell) for cell in start] if all(_is_cell(cell) for cell in start) else None
             if not cells:
-                raise MalformedMapError("start is an empty list of cells; give at least one (row, col).")
+                raise MalformedMapError(
+                    f"start={start!r} must be 'free', a legend character, a cell (row, col) of integers or a "
+                    "non-empty list of cells."
+                )
         initial = torch.zeros(len(self.cells), dtype=torch.float64)
         initial[[self.state(cell) for cell in cells]] = 1.0 / len(cells)
         return initial / initial.sum()

@@ -7,6 +7,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from .._checks import check_device, check_seed
 from ..errors import ConfigError
 from ._sampling import WorldSampler
 from .plpomdp import PLPOMDP
@@ -88,7 +89,7 @@ class PLPOMDPEnv(EnvBase):
             raise ConfigError(f"num_envs must be a positive int, got {num_envs!r}.")
         if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1):
             raise ConfigError(f"max_steps must be a positive int or None (no time limit), got {max_steps!r}.")
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        super().__init__(device=check_device(device, "PLPOMDPEnv"), batch_size=torch.Size([num_envs]))
         self.model = model
         self.max_steps = max_steps
         self.validate_actions = validate_actions
@@ -178,6 +179,11 @@ class PLPOMDPEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
+        if action.dtype.is_floating_point or action.dtype == torch.bool or action.shape != self.batch_size:
+            raise ConfigError(
+                f"PLPOMDPEnv: the action must be an integer tensor of shape {list(self.batch_size)} (one action id "
+                f"per env), got dtype {action.dtype} and shape {list(action.shape)}."
+            )
         if self.validate_actions:
             low, high = torch.aminmax(action)
             if low.item() < 0 or high.item() >= self.num_actions:
@@ -225,6 +231,7 @@ class PLPOMDPEnv(EnvBase):
         return self._output(None)
 
     def _set_seed(self, seed: int | None) -> None:
+        check_seed(seed, "PLPOMDPEnv")
         if seed is None:
             seed = int(torch.randint(0, 2**62, ()).item())
         self._rng.manual_seed(int(seed))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 from torchrl.envs import Compose, TransformedEnv
 
-from ..automata import LDGBA
+from ..automata import LDGBA, LabelProjection
 from ..defaults import DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
 from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, PartnerMessage
@@ -90,6 +90,7 @@ def make_product_env(
         )
     history_size = DEFAULT_HISTORY_SIZE if history_size is None else history_size
     ldgba = _automaton(task, model)
+    LabelProjection(model.aps, ldgba.aps)  # every proposition of the task is one the world labels, or it says which
     product = LDGBAProduct(
         ldgba,
         reward=reward,
@@ -196,6 +197,7 @@ def make_warehouse_env(
             f"make_warehouse_env: task must be None (the paper's GF(a & F b)), an LTL formula string or an "
             f"LDGBA, got {type(task).__name__}."
         )
+    LabelProjection(base.aps, ldgba.aps)  # every proposition of the task is one the world labels, or it says which
     product = LDGBAProduct(
         ldgba,
         reward=reward,

@@ -7,6 +7,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from .._checks import check_device, check_seed
 from ..errors import ConfigError, ShapeError
 from ._sampling import CategoricalTable
 from ._warehouse_rules import BOX_STATUSES, box_step, resolve_moves
@@ -100,7 +101,7 @@ class WarehouseEnv(EnvBase):
             raise ConfigError(f"num_envs must be a positive int, got {num_envs!r}.")
         if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1):
             raise ConfigError(f"max_steps must be a positive int or None (no time limit), got {max_steps!r}.")
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        super().__init__(device=check_device(device, "WarehouseEnv"), batch_size=torch.Size([num_envs]))
         self.world = world
         self.max_steps = max_steps
         self.validate_actions = validate_actions
@@ -288,6 +289,7 @@ class WarehouseEnv(EnvBase):
         return self._output(None)
 
     def _set_seed(self, seed: int | None) -> None:
+        check_seed(seed, "WarehouseEnv")
         if seed is None:
             seed = int(torch.randint(0, 2**62, ()).item())
         self._rng.manual_seed(int(seed))

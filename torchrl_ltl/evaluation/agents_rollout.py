@@ -16,7 +16,7 @@ from tqdm import tqdm
 from ..errors import ConfigError
 from ..transforms import LDGBAProduct
 from .joint_oracle import AGENT_METRICS, JointOracle
-from .rollout import _find_product, _positive
+from .rollout import _check_policy, _find_product, _positive, _ratio_base
 
 __all__ = ["evaluate_agents"]
 
@@ -90,6 +90,7 @@ def evaluate_agents(
         True
     """
     episodes, steps = _positive("episodes", episodes), _positive("steps", steps)
+    _check_policy(policy, "evaluate_agents")
     product = _find_product(env)
     aps = tuple(getattr(env.base_env, "aps", ()))
     missing = [p for p in (pickup, delivery) if p not in aps]
@@ -120,9 +121,10 @@ def evaluate_agents(
         "steps": steps,
     }
     if expected is not None:
-        oracle_return, oracle_delivered = float(expected["return_mean"]), tuple(expected["delivered"])
+        oracle_return = _ratio_base(float(expected["return_mean"]), "evaluate_agents")
+        oracle_delivered = tuple(expected["delivered"])
         out["oracle_delivered"], out["oracle_return"] = oracle_delivered, oracle_return
-        out["ratio_to_oracle"] = out["return_mean"] / oracle_return if oracle_return else math.nan
+        out["ratio_to_oracle"] = out["return_mean"] / oracle_return
         total = sum(oracle_delivered)
         out["delivered_ratio"] = sum(out["delivered"]) / total if total else math.nan
     return out

@@ -9,6 +9,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tqdm import tqdm
 
+from .._checks import check_finite
 from ..automata import LDGBA, LabelProjection, product_tables
 from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..envs import Warehouse, WarehouseEnv, warehouse_automaton
@@ -93,6 +94,7 @@ class JointOracle:
             )
         if not 0.0 < gamma < 1.0:
             raise ConfigError(f"gamma={gamma!r} must lie strictly between 0 and 1 for value iteration.")
+        check_finite("reward", reward, "JointOracle")
         if not tol > 0 or isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
             raise ConfigError(f"tol={tol!r} must be > 0 and max_iter={max_iter!r} a positive int.")
         self.world, self.ldgba = world, ldgba

@@ -6,6 +6,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from .._checks import check_finite, check_steps
 from ..automata import LDGBA, LabelProjection, product_tables
 from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
@@ -26,7 +27,8 @@ class Oracle:
     Args:
         model: a :class:`~torchrl_ltl.envs.PLPOMDP` (anything with ``transitions [S, A, S]``,
             ``label_distribution()``, ``initial [S]``, ``aps`` and optionally ``rewards``).
-        ldgba: the task automaton; its propositions are matched to the world's by name.
+        ldgba: the task automaton, or an LTL formula over the world's propositions (translated with
+            ``LDGBA.from_ltl``); its propositions are matched to the world's by name.
         gamma: discount factor in ``(0, 1)``.
         reward: reward of a rewarded automaton transition.
         reward_mode: ``"frontier"`` (default), ``"accepting"`` or ``"redesign"``; see
@@ -58,7 +60,7 @@ class Oracle:
     def __init__(
         self,
         model,
-        ldgba: LDGBA,
+        ldgba: LDGBA | str,
         *,
         gamma: float = DEFAULT_GAMMA,
         reward: float = DEFAULT_REWARD,
@@ -67,8 +69,15 @@ class Oracle:
         tol: float = 1e-6,
         max_iter: int = 1_000_000,
     ) -> None:
-        if not 0.0 < gamma < 1.0:
+        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.0 < gamma < 1.0:
             raise ConfigError(f"gamma={gamma!r} must lie strictly between 0 and 1 for value iteration.")
+        check_finite("reward", reward, "Oracle")
+        if isinstance(ldgba, str):  # an LTL formula over the world's propositions
+            ldgba = LDGBA.from_ltl(ldgba, aps=model.aps)
+        if not isinstance(ldgba, LDGBA):
+            raise ConfigError(
+                f"Oracle: the task must be an LDGBA or an LTL formula string, got {type(ldgba).__name__}."
+            )
         self.model, self.ldgba = model, ldgba
         self.gamma, self.reward, self.reward_mode = float(gamma), float(reward), reward_mode
         self.terminate_on_sink = terminate_on_sink
@@ -178,6 +187,7 @@ class Oracle:
             ``return_mean`` (accumulated undiscounted reward), ``accepting_mean`` (accepting transitions)
             and ``trap_rate`` (probability of entering the rejecting sink), each per episode.
         """
+        check_steps(steps, "Oracle.expected")
         actions = self.actions() if actions is None else actions
         z_ids = torch.arange(self.tables.num_states)
         jump = actions >= self.num_actions

@@ -39,6 +39,24 @@ def _positive(name: str, value: object) -> int:
     return value
 
 
+def _check_policy(policy: object, owner: str) -> None:
+    if not callable(policy):
+        raise ConfigError(
+            f"{owner}: policy must be a TensorDict module writing the action (e.g. make_q_actor(...) or "
+            f"Oracle(...).policy()), got {type(policy).__name__}."
+        )
+
+
+def _ratio_base(value: float, owner: str) -> float:
+    """The oracle's return a ratio divides by: a positive finite number."""
+    if not math.isfinite(value) or value <= 0:
+        raise ConfigError(
+            f"{owner}: the oracle's expected return is {value!r}; a ratio to it needs a positive finite return "
+            "(a task that never pays on this world has none). Pass oracle=None for no ratio."
+        )
+    return float(value)
+
+
 def evaluate(
     env: EnvBase,
     policy: TensorDictModuleBase,
@@ -95,11 +113,14 @@ def evaluate(
         True
     """
     episodes, steps = _positive("episodes", episodes), _positive("steps", steps)
+    _check_policy(policy, "evaluate")
     product = _find_product(env)
     if isinstance(oracle, Oracle):
         oracle = oracle.expected(steps)["return_mean"]
     elif oracle is not None and (isinstance(oracle, bool) or not isinstance(oracle, (int, float))):
         raise ConfigError(f"evaluate: oracle must be an Oracle or its expected return, got {type(oracle).__name__}.")
+    if oracle is not None:
+        oracle = _ratio_base(oracle, "evaluate")
     num_envs = env.batch_size.numel()
     returns, accepting, trapped = [], [], []
     with torch.random.fork_rng(devices=[]), set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
@@ -120,7 +141,7 @@ def evaluate(
         "steps": steps,
     }
     if oracle is not None:
-        out["ratio_to_oracle"] = out["return_mean"] / oracle if oracle != 0 else math.nan
+        out["ratio_to_oracle"] = out["return_mean"] / oracle
     return out
 
 

@@ -45,7 +45,7 @@ from .exploration import EPSILON_SCHEDULES, EpsilonSchedule
 from .learner import DQNLearner, LearnerGroup
 from .loggers import LOGGER_BACKENDS, WANDB_MODES, RunLogger, wandb_credentials_available, wandb_offline
 from .loop import Trainer, TrainResult, describe, flat_scalars
-from .run import RunStart, exit_code, report, resolve_device, start_run
+from .run import RunStart, exit_code, report, start_run
 from .seeding import seed_everything
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
@@ -102,7 +102,6 @@ __all__ = [
     "register_configs",
     "report",
     "reproduce_command",
-    "resolve_device",
     "run_length",
     "save_best_policy",
     "seed_everything",

@@ -102,7 +102,7 @@ LoggerBackend = _choices("LoggerBackend", LOGGER_BACKENDS)
 WandbMode = _choices("WandbMode", WANDB_MODES)
 PolicySource = _choices("PolicySource", ["model", "best", "checkpoint", "oracle"])
 
-_SEED_MAX = 2**63 - 1  # torch.manual_seed's range
+_SEED_MAX = 2**32 - 1  # NumPy's global generator takes 32-bit seeds (seed_everything seeds it)
 
 
 def knob(default: Any = None, *, low: float | None = None, high: float | None = None, open_low: bool = False,

@@ -12,13 +12,14 @@ from typing import Any
 
 import torch
 
+from .._checks import check_device
 from ..errors import ConfigError
 from .checkpoint import RunCheckpoint
 from .configs import ExperimentConfig
 from .seeding import seed_everything
 from .validation import config_dict, flatten
 
-__all__ = ["RunStart", "exit_code", "report", "resolve_device", "start_run"]
+__all__ = ["RunStart", "exit_code", "report", "start_run"]
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,7 @@ def start_run(config: ExperimentConfig) -> RunStart:
     """
     started = time.perf_counter()
     torch.set_num_threads(config.threads)
-    resolve_device(config.device)
+    check_device(config.device)
     run_dir, record = Path(config.run_dir), config_dict(config)
     resume_from = None
     if config.resume:
@@ -93,28 +94,6 @@ def exit_code(signal_name: str | None) -> int:
         (0, 143)
     """
     return 0 if signal_name is None else 128 + int(getattr(signal, signal_name))
-
-
-def resolve_device(device: str) -> torch.device:
-    """``device`` as a ``torch.device`` this machine has.
-
-    Examples:
-        >>> resolve_device("cpu")
-        device(type='cpu')
-        >>> resolve_device("gpu")  # doctest: +ELLIPSIS
-        Traceback (most recent call last):
-        ...
-        torchrl_ltl.errors.ConfigError: device='gpu' is not a torch device ...
-    """
-    try:
-        parsed = torch.device(device)
-    except (RuntimeError, TypeError):
-        raise ConfigError(f"device={device!r} is not a torch device (e.g. cpu, cuda, cuda:1).") from None
-    if parsed.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError(f"device={device!r} but this machine has no CUDA device; use device=cpu.")
-    if parsed.type == "cuda" and parsed.index is not None and parsed.index >= torch.cuda.device_count():
-        raise ConfigError(f"device={device!r} but this machine has {torch.cuda.device_count()} CUDA device(s).")
-    return parsed
 
 
 def _check_resume(saved: Mapping[str, Any], current: Mapping[str, Any], frozen: Iterable[str]) -> None:

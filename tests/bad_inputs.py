@@ -1,0 +1,242 @@
+"""The bad-input suite: at every public entry point, each bad input and the project exception it must raise.
+
+``tests/test_bad_inputs.py`` checks every case; ``python tests/bad_inputs.py`` runs them all and prints how many
+bad inputs the suite covers and how many raised the expected project exception (naming the value and the fix).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from torchrl_ltl.automata import LDGBA
+from torchrl_ltl.envs import (
+    GridWorld,
+    PLPOMDPEnv,
+    WarehouseEnv,
+    make_product_env,
+    make_warehouse_env,
+    paper_gridworld,
+)
+from torchrl_ltl.errors import (
+    ConfigError,
+    LTLSyntaxError,
+    MalformedMapError,
+    TorchRLLTLError,
+    UnknownPropositionError,
+)
+from torchrl_ltl.evaluation import JointOracle, Oracle, evaluate, evaluate_agents
+from torchrl_ltl.training import DQNConfig, RunCheckpoint, WarehouseConfig, load_config
+
+TASK2 = "GF(a & F b) & G !c"
+
+
+def _model():
+    return paper_gridworld("task")
+
+
+def _step(action: torch.Tensor) -> None:
+    env = PLPOMDPEnv(_model(), num_envs=2, seed=0)
+    env.step(env.reset().set("action", action))
+
+
+def _step_warehouse(action: torch.Tensor) -> None:
+    env = WarehouseEnv(2, seed=0)
+    td = env.reset()
+    td["agents", "action"] = action
+    env.step(td)
+
+
+def _oracle() -> Oracle:
+    return Oracle(_model(), TASK2)
+
+
+def _evaluate(policy, oracle) -> None:
+    env = make_product_env(_model(), TASK2, num_envs=2, seed=0)
+    evaluate(env, policy, episodes=2, steps=3, oracle=oracle)
+
+
+def _damaged_checkpoint(how: str, component: str) -> None:
+    """A run folder whose only checkpoint has one file damaged; resuming it must say so, not load it."""
+    run_dir = Path(tempfile.mkdtemp())
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(16))
+    buffer.extend(TensorDict({"x": torch.ones(4)}, [4]))
+    RunCheckpoint(run_dir, components={"net": torch.nn.Linear(2, 2), "progress": {"frames": 4}},
+                  replay_buffer=buffer).save(4)  # fmt: skip
+    file = next(f for f in (run_dir / "checkpoint").rglob("*") if f.is_file() and component in str(f))
+    if how == "truncate":
+        file.write_bytes(file.read_bytes()[: max(1, file.stat().st_size // 2)])
+    elif how == "zero":
+        file.write_bytes(bytes(file.stat().st_size))
+    else:
+        file.unlink()
+    RunCheckpoint.newest_usable(run_dir)
+
+
+#: (case, the call with the bad input, the project exception, a regular expression its message must match)
+CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
+    # --- envs: seeds, devices, actions, maps
+    ("PLPOMDPEnv seed=-1", lambda: PLPOMDPEnv(_model(), seed=-1), ConfigError, r"seed=-1 must be an integer"),
+    ("PLPOMDPEnv seed=1.5", lambda: PLPOMDPEnv(_model(), seed=1.5), ConfigError, r"seed=1\.5 must be an integer"),
+    ("PLPOMDPEnv seed=2**64", lambda: PLPOMDPEnv(_model(), seed=2**64), ConfigError, r"seed=18446744073709551616"),
+    ("PLPOMDPEnv seed=True", lambda: PLPOMDPEnv(_model(), seed=True), ConfigError, r"seed=True must be an integer"),
+    ("PLPOMDPEnv set_seed(-3)", lambda: PLPOMDPEnv(_model()).set_seed(-3), ConfigError, r"seed=-3"),
+    ("PLPOMDPEnv device='gpu'", lambda: PLPOMDPEnv(_model(), device="gpu"), ConfigError, r"device='gpu' is not a"),
+    ("PLPOMDPEnv num_envs=0", lambda: PLPOMDPEnv(_model(), num_envs=0), ConfigError, r"num_envs must be a positive"),
+    ("PLPOMDPEnv float action", lambda: _step(torch.tensor([0.5, 1.0])), ConfigError, r"dtype torch\.float32"),
+    ("PLPOMDPEnv bool action", lambda: _step(torch.tensor([True, False])), ConfigError, r"dtype torch\.bool"),
+    ("PLPOMDPEnv action shape", lambda: _step(torch.tensor([[0, 1]]).expand(2, 2)), ConfigError, r"shape \[2, 2\]"),
+    ("PLPOMDPEnv action range", lambda: _step(torch.tensor([0, 9])), ConfigError, r"actions \[9\] are out of range"),
+    ("WarehouseEnv seed=-1", lambda: WarehouseEnv(2, seed=-1), ConfigError, r"WarehouseEnv: seed=-1"),
+    ("WarehouseEnv device='tpu'", lambda: WarehouseEnv(2, device="tpu"), ConfigError, r"device='tpu' is not a"),
+    ("WarehouseEnv float action", lambda: _step_warehouse(torch.zeros(2, 2)), ConfigError, r"integer action ids"),
+    (
+        "GridWorld start=(True, False)",
+        lambda: GridWorld(". .", start=(True, False)),
+        MalformedMapError,
+        r"start=\(True, False\) must be",
+    ),
+    ("GridWorld start=[]", lambda: GridWorld(". .", start=[]), MalformedMapError, r"start=\[\] must be"),
+    ("GridWorld start='z'", lambda: GridWorld(". .", start="z"), MalformedMapError, r"start='z' is neither"),
+    (
+        "GridWorld 300x300",
+        lambda: GridWorld("\n".join([" ".join(["."] * 300)] * 300)),
+        MalformedMapError,
+        r"a 300x300 map \(90,000 free cells\) needs .* GiB",
+    ),
+    ("GridWorld move_success=1.5", lambda: GridWorld(". .", move_success=1.5), ConfigError, r"move_success"),
+    ("GridWorld unknown character", lambda: GridWorld(". z"), MalformedMapError, r"unknown character 'z'"),
+    # --- products and their tasks
+    (
+        "make_product_env unknown proposition",
+        lambda: make_product_env(_model(), "GF d", num_envs=2),
+        UnknownPropositionError,
+        r"the formula 'GF d' uses \['d'\], which is missing from aps",
+    ),
+    (
+        "make_product_env LDGBA over unknown proposition",
+        lambda: make_product_env(_model(), LDGBA.from_ltl("GF d"), num_envs=2),
+        UnknownPropositionError,
+        r"\['d'\]",
+    ),  # fmt: skip
+    (
+        "make_product_env model='task'",
+        lambda: make_product_env("task", TASK2, num_envs=2),
+        ConfigError,
+        r"model must be a PLPOMDP or a GridWorld, got str",
+    ),
+    (
+        "make_product_env task=42",
+        lambda: make_product_env(_model(), 42, num_envs=2),
+        ConfigError,
+        r"task must be an LTL formula string or an LDGBA, got int",
+    ),
+    ("make_warehouse_env task='GF c'", lambda: make_warehouse_env(2, task="GF c"), UnknownPropositionError, r"c"),
+    ("LDGBA.from_ltl syntax", lambda: LDGBA.from_ltl("GF (a &"), LTLSyntaxError, r"GF \(a &"),
+    # --- oracles and evaluation
+    ("Oracle reward=nan", lambda: Oracle(_model(), TASK2, reward=math.nan), ConfigError, r"reward=nan must be a finite number"),
+    ("Oracle reward=inf", lambda: Oracle(_model(), TASK2, reward=math.inf), ConfigError, r"reward=inf must be a finite number"),
+    ("Oracle gamma=1.0", lambda: Oracle(_model(), TASK2, gamma=1.0), ConfigError, r"gamma=1\.0 must lie strictly"),
+    ("Oracle task=42", lambda: Oracle(_model(), 42), ConfigError, r"task must be an LDGBA or an LTL formula.*, got int"),
+    ("Oracle unknown proposition", lambda: Oracle(_model(), "GF d"), UnknownPropositionError, r"\['d'\]"),
+    ("Oracle.expected(-5)", lambda: _oracle().expected(-5), ConfigError, r"steps=-5 must be an integer >= 0"),
+    ("Oracle.expected(1.5)", lambda: _oracle().expected(1.5), ConfigError, r"steps=1\.5 must be an integer"),
+    ("JointOracle reward=nan", lambda: JointOracle(reward=math.nan), ConfigError, r"reward=nan must be a finite number"),
+    ("evaluate policy=None", lambda: _evaluate(None, None), ConfigError, r"policy must be a TensorDict module"),
+    (
+        "evaluate oracle=0.0",
+        lambda: _evaluate(_oracle().policy(), 0.0),
+        ConfigError,
+        r"oracle's expected return is 0\.0",
+    ),
+    ("evaluate oracle=nan", lambda: _evaluate(_oracle().policy(), math.nan), ConfigError, r"expected return is nan"),
+    (
+        "evaluate_agents policy=None",
+        lambda: evaluate_agents(make_warehouse_env(2), None, episodes=2, steps=3),
+        ConfigError,
+        r"evaluate_agents: policy must be",
+    ),
+    # --- recipe configs (the command line's overrides, after Hydra's own type and choice checks)
+    ("config seed=-1", lambda: load_config({"seed": -1}, DQNConfig), ConfigError, r"seed=-1: expected an integer"),
+    ("config seed=2**32", lambda: load_config({"seed": 2**32}, DQNConfig), ConfigError, r"seed=4294967296"),
+    ("config eval.seed=-1", lambda: load_config({"eval": {"seed": -1}}, DQNConfig), ConfigError, r"eval\.seed=-1"),
+    (
+        "config device=gpu",
+        lambda: load_config({"device": "gpu"}, DQNConfig) and _start({"device": "gpu"}),
+        ConfigError,
+        r"device='gpu' is not a torch device",
+    ),
+    ("config optim.lr=-1", lambda: load_config({"optim": {"lr": -1.0}}, DQNConfig), ConfigError, r"optim\.lr=-1\.0"),
+    (
+        "config env.reward=nan",
+        lambda: load_config({"env": {"reward": math.nan}}, DQNConfig),
+        ConfigError,
+        r"env\.reward=nan",
+    ),
+    ("config unknown key", lambda: load_config({"optim": {"lrr": 1}}, DQNConfig), ConfigError, r"Key 'lrr' not in"),
+    (
+        "config unknown choice",
+        lambda: load_config({"env": {"world": "moon"}}, DQNConfig),
+        ConfigError,
+        r"Invalid value 'moon'",
+    ),
+    (
+        "warehouse config loss.gamma=null",
+        lambda: load_config({"loss": {"gamma": None}}, WarehouseConfig),
+        ConfigError,
+        r"loss\.gamma=null",
+    ),
+    (
+        "resume into an unwritable run_dir",
+        lambda: _start({"run_dir": "/proc/torchrl_ltl_run"}),
+        ConfigError,
+        r"run_dir='/proc/torchrl_ltl_run' cannot be written",
+    ),
+    # --- checkpoint files: truncated, zeroed or deleted, never loaded as data
+    *[
+        (
+            f"checkpoint {component} {how}",
+            lambda how=how, component=component: _damaged_checkpoint(how, component),
+            ConfigError,
+            rf"{component}.* (does not read back|is missing).*No usable checkpoint",
+        )  # fmt: skip
+        for component in ("net/state.pt", "progress/value.json", "replay_buffer/rows.npz", "replay_buffer/cursor.pt")
+        for how in ("truncate", "zero", "delete")
+    ],
+]
+
+
+def _start(overrides: dict) -> None:
+    from torchrl_ltl.training import start_run
+
+    start_run(load_config(overrides, DQNConfig))
+
+
+def main() -> int:
+    raised = 0
+    for name, call, error, match in CASES:
+        try:
+            call()
+        except error as exc:
+            if re.search(match, str(exc)):
+                raised += 1
+                continue
+            print(f"wrong message: {name}: {exc}")
+        except Exception as exc:  # noqa: BLE001 — reported, then counted as a miss
+            print(f"not a project exception: {name}: {type(exc).__name__}: {exc}")
+        else:
+            print(f"no exception: {name}")
+    print(f"{len(CASES)} bad inputs at the public entry points; {raised} raise the expected project exception")
+    return 0 if raised == len(CASES) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
