@@ -142,14 +142,24 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     ("make_warehouse_env task='GF c'", lambda: make_warehouse_env(2, task="GF c"), UnknownPropositionError, r"c"),
     ("LDGBA.from_ltl syntax", lambda: LDGBA.from_ltl("GF (a &"), LTLSyntaxError, r"GF \(a &"),
     # --- oracles and evaluation
-    ("Oracle reward=nan", lambda: Oracle(_model(), TASK2, reward=math.nan), ConfigError, r"reward=nan must be a finite number"),
-    ("Oracle reward=inf", lambda: Oracle(_model(), TASK2, reward=math.inf), ConfigError, r"reward=inf must be a finite number"),
+    (
+        "Oracle reward=nan",
+        lambda: Oracle(_model(), TASK2, reward=math.nan),
+        ConfigError,
+        r"reward=nan must be a finite",
+    ),
+    (
+        "Oracle reward=inf",
+        lambda: Oracle(_model(), TASK2, reward=math.inf),
+        ConfigError,
+        r"reward=inf must be a finite",
+    ),
     ("Oracle gamma=1.0", lambda: Oracle(_model(), TASK2, gamma=1.0), ConfigError, r"gamma=1\.0 must lie strictly"),
-    ("Oracle task=42", lambda: Oracle(_model(), 42), ConfigError, r"task must be an LDGBA or an LTL formula.*, got int"),
+    ("Oracle task=42", lambda: Oracle(_model(), 42), ConfigError, r"must be an LDGBA or an LTL formula.*got int"),
     ("Oracle unknown proposition", lambda: Oracle(_model(), "GF d"), UnknownPropositionError, r"\['d'\]"),
     ("Oracle.expected(-5)", lambda: _oracle().expected(-5), ConfigError, r"steps=-5 must be an integer >= 0"),
     ("Oracle.expected(1.5)", lambda: _oracle().expected(1.5), ConfigError, r"steps=1\.5 must be an integer"),
-    ("JointOracle reward=nan", lambda: JointOracle(reward=math.nan), ConfigError, r"reward=nan must be a finite number"),
+    ("JointOracle reward=nan", lambda: JointOracle(reward=math.nan), ConfigError, r"reward=nan must be a finite"),
     ("evaluate policy=None", lambda: _evaluate(None, None), ConfigError, r"policy must be a TensorDict module"),
     (
         "evaluate oracle=0.0",
