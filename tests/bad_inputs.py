@@ -216,7 +216,7 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
             f"checkpoint {component} {how}",
             lambda how=how, component=component: _damaged_checkpoint(how, component),
             ConfigError,
-            rf"{component}.* (does not read back|is missing).*No usable checkpoint",
+            rf"{component} (has [\d,]+ bytes where|differs from what was written|is missing).*No usable checkpoint",
         )  # fmt: skip
         for component in ("net/state.pt", "progress/value.json", "replay_buffer/rows.npz", "replay_buffer/cursor.pt")
         for how in ("truncate", "zero", "delete")

@@ -102,7 +102,10 @@ def test_damaged_checkpoint_falls_back_or_names_the_file(recipe, make_cfg, tmp_p
     newest, previous = sorted((run_dir / "checkpoint").iterdir(), reverse=True)
     (learners,) = (newest / "components").glob("*-learners/state.pt")
     learners.write_bytes(learners.read_bytes()[:100])  # truncated, as by a full disk
-    with pytest.warns(UserWarning, match=rf"{learners}.*does not read back.*resuming from the previous checkpoint"):
+    with pytest.warns(
+        UserWarning,
+        match=rf"{learners} has [\d,]+ bytes where [\d,]+ were written.*resuming from the previous checkpoint",
+    ):
         resumed = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128", "resume=true",
                                         "collector.total_frames=384"))  # fmt: skip
     assert previous.name == "checkpoint-000000000128"
@@ -112,7 +115,9 @@ def test_damaged_checkpoint_falls_back_or_names_the_file(recipe, make_cfg, tmp_p
     for checkpoint in (run_dir / "checkpoint").iterdir():  # now every checkpoint is damaged
         for rows in (checkpoint / "components").glob("*-replay_buffer/rows.npz"):
             rows.write_bytes(rows.read_bytes()[: len(rows.read_bytes()) // 2])
-    with pytest.raises(ConfigError, match=r"rows\.npz does not read back.*No usable checkpoint is left: delete"):
+    with pytest.raises(
+        ConfigError, match=r"rows\.npz has [\d,]+ bytes where [\d,]+ were written.*No usable checkpoint is left: delete"
+    ):
         recipe.train(make_cfg("task2_static_q", "resume=true", "collector.total_frames=512"))
 
 

@@ -3,6 +3,8 @@ the file named, the best policy."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -66,7 +68,7 @@ def test_damaged_checkpoints_are_named_and_skipped(tmp_path):
 
     (state,) = (newest / "components").glob("*-net/state.pt")
     state.write_bytes(state.read_bytes()[:50])
-    with pytest.warns(UserWarning, match=rf"checkpoint {newest} is damaged \({state} does not read back"):
+    with pytest.warns(UserWarning, match=rf"checkpoint {newest} is damaged \({state} has [\d,]+ bytes where"):
         assert RunCheckpoint.newest_usable(tmp_path) == middle
     (rows,) = (middle / "components").glob("*-replay_buffer/rows.npz")
     rows.unlink()
@@ -92,3 +94,21 @@ def test_best_policy(tmp_path):
     assert torch.equal(restored.weight, policy.weight)
     with pytest.raises(ConfigError, match="holds no best policy"):
         load_best_policy(tmp_path / "none", restored)
+
+
+def test_checksums_guard_every_file(tmp_path):
+    net = torch.nn.Linear(3, 2)
+    run = RunCheckpoint(tmp_path, components={"net": net, "progress": {"frames": 1}})
+    path = run.save(1)
+    sums = json.loads((path / "checksums.json").read_text())
+    assert {name.split("/")[-1] for name in sums} >= {"manifest.json", "state.pt", "value.json"}
+    # A zeroed file keeps its size: the checksum catches it, the data is never loaded.
+    (state,) = path.glob("components/*-net/state.pt")
+    state.write_bytes(bytes(state.stat().st_size))
+    with pytest.raises(ConfigError, match=rf"{state} differs from what was written \(SHA-256\)"):
+        RunCheckpoint.newest_usable(tmp_path)
+    # A save interrupted after its files but before its checksums: used if every file reads back, with a warning.
+    path = run.save(2)
+    (path / "checksums.json").unlink()
+    with pytest.warns(UserWarning, match="has no checksums.json .* every file reads back whole"):
+        assert RunCheckpoint.newest_usable(tmp_path) == path

@@ -3,9 +3,11 @@
 The run folder holds ``checkpoint/checkpoint-<frames>/`` (TorchRL's :class:`~torchrl.checkpoint.Checkpoint`
 directories, the newest ``keep_last`` kept by :class:`~torchrl.checkpoint.RunCheckpointer`) and
 ``best_policy/`` (the best evaluated policy). Each checkpoint is written to a staging folder and published
-by a rename, so a crash while saving leaves the previous one whole. Resuming reads the newest checkpoint
-that loads in full: a damaged one (a truncated or missing file) is named in a warning and the one before
-it is used; when none is usable the error names every damaged file and how to start fresh.
+by a rename, so a crash while saving leaves the previous one whole; then ``checksums.json`` records the size
+and SHA-256 of every file. Resuming takes the newest checkpoint whose files all match (or, without checksums,
+all read back): a damaged one (a truncated, zeroed or missing file) is named in a warning and the one before
+it is used; when none is usable the error names every damaged file and how to start fresh. Damaged data is
+never loaded.
 
 Components: the config, the progress counters and histories (JSON), the learners and the global RNG state
 (``torch.save`` files, which fail loudly when truncated) and, optionally, the filled part of the replay
@@ -14,6 +16,8 @@ buffer (:class:`FilledReplayBufferAdapter`: compressed, only the rows written so
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import warnings
 import zipfile
@@ -51,6 +55,8 @@ __all__ = [
 #: Folders of the run folder: the rotated checkpoints, and the best evaluated policy.
 CHECKPOINT_DIR = "checkpoint"
 BEST_POLICY = "best_policy"
+#: Each checkpoint's sizes and SHA-256 of its files, checked before anything is loaded.
+CHECKSUMS = "checksums.json"
 
 _TORCH_FILES = StateDictCheckpointAdapter(payload_format="torch")
 _LOAD_ERRORS = (CheckpointError, OSError, RuntimeError, EOFError, ValueError, KeyError, TypeError, zipfile.BadZipFile)
@@ -170,8 +176,12 @@ class RunCheckpoint:
         )
 
     def save(self, step: int) -> Path | None:
-        """Write the checkpoint of ``step`` (frames) unless one was written at that step; prune old ones."""
-        return self.runner.save(step, force=True)
+        """Write the checkpoint of ``step`` (frames) unless one was written at that step, then its checksums;
+        prune old ones."""
+        path = self.runner.save(step, force=True)
+        if path is not None:
+            _write_checksums(path)
+        return path
 
     def restore(self) -> None:
         """Load every component from ``resume_from`` (the RNG state last, so building the run draws nothing)."""
@@ -200,6 +210,12 @@ class RunCheckpoint:
         problems = []
         for path in candidates:
             problem = "its manifest is damaged" if path not in recognised else _damage(path, replay_buffer)
+            if problem is None and not (path / CHECKSUMS).is_file():
+                warnings.warn(
+                    f"checkpoint {path} has no {CHECKSUMS} (its save was interrupted after the files were written); "
+                    "every file reads back whole, so it is used.",
+                    stacklevel=2,
+                )
             if problem is None:
                 if problems:
                     warnings.warn(
@@ -252,17 +268,27 @@ def load_best_policy(run_dir: str | os.PathLike, policy: torch.nn.Module) -> dic
 
 
 def _damage(path: Path, replay_buffer: bool) -> str | None:
-    """What is wrong with a checkpoint's files, or ``None`` if every component reads back."""
+    """What is wrong with a checkpoint's files, or ``None`` if every one is as it was written.
+
+    With the checkpoint's checksums (sizes and SHA-256 of every file) the files are compared with them;
+    without (a save interrupted after the files were written) each component is read back.
+    """
     manifest = Checkpoint.manifest(path)
+    skipped = {
+        record["path"]
+        for record in manifest["components"].values()
+        if record["adapter"] == FilledReplayBufferAdapter.adapter_id and not replay_buffer
+    }  # a resume that leaves the replay buffer out does not read it
+    if (path / CHECKSUMS).is_file():
+        return _checksum_damage(path, skipped)
     for name, record in manifest["components"].items():
-        replay = record["adapter"] == FilledReplayBufferAdapter.adapter_id
-        if replay and not replay_buffer:
-            continue  # a resume that leaves the buffer out does not read it
+        if record["path"] in skipped:
+            continue
         files = [path / record["path"] / f for f in record["files"]]
         missing = [f for f in files if not f.is_file()]
         if missing:
             return f"{missing[0]} is missing"
-        if replay:
+        if record["adapter"] == FilledReplayBufferAdapter.adapter_id:
             checks = [(f, partial(_check_replay_file, f)) for f in files]
         else:
             checks = [
@@ -274,6 +300,42 @@ def _damage(path: Path, replay_buffer: bool) -> str | None:
             except _LOAD_ERRORS as error:
                 return f"{file} does not read back: {type(error).__name__}: {str(error).splitlines()[0]}"
     return None
+
+
+def _write_checksums(path: Path) -> None:
+    """Sizes and SHA-256 of every file of the checkpoint, written atomically beside them."""
+    files = sorted(f for f in path.rglob("*") if f.is_file() and f.name != CHECKSUMS)
+    sums = {f.relative_to(path).as_posix(): {"bytes": f.stat().st_size, "sha256": _sha256(f)} for f in files}
+    staged = path / f".{CHECKSUMS}.tmp"
+    staged.write_text(json.dumps(sums, indent=1))
+    os.replace(staged, path / CHECKSUMS)
+
+
+def _checksum_damage(path: Path, skipped: set[str]) -> str | None:
+    try:
+        sums = json.loads((path / CHECKSUMS).read_text())
+    except (OSError, ValueError) as error:
+        return f"{path / CHECKSUMS} does not read back: {type(error).__name__}"
+    for name, expected in sums.items():
+        if name.rsplit("/", 1)[0] in skipped:
+            continue
+        file = path / name
+        if not file.is_file():
+            return f"{file} is missing"
+        size = file.stat().st_size
+        if size != expected["bytes"]:
+            return f"{file} has {size:,} bytes where {expected['bytes']:,} were written"
+        if _sha256(file) != expected["sha256"]:
+            return f"{file} differs from what was written (SHA-256)"
+    return None
+
+
+def _sha256(file: Path) -> str:
+    digest = hashlib.sha256()
+    with file.open("rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _check_replay_file(file: Path) -> None:
