@@ -4,7 +4,9 @@ applied or refused, never half-applied."""
 
 from __future__ import annotations
 
+import json
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -163,3 +165,55 @@ def test_sigterm_saves_and_resume_continues_the_log(tmp_path):
     assert done.returncode == 0, done.stdout + done.stderr
     steps = [int(line.split(",")[0]) for line in epsilon.read_text().splitlines()]
     assert steps == list(range(1024, steps[-1] + 1, 1024)) and steps[-1] >= stopped + 4096 - 1024
+
+
+def _learning_record(metrics: dict) -> dict:
+    """What a run learned and reported, without its wall-clock times."""
+    timeless = [{k: v for k, v in e.items() if k != "seconds"} for e in metrics["evaluations"]]
+    final = {k: v for k, v in metrics["final"].items() if k != "seconds"}
+    return {"evaluations": timeless, "episode_returns": metrics["episode_returns"], "final": final,
+            "updates": metrics["updates"], "episodes": metrics["episodes"]}  # fmt: skip
+
+
+def _scalars(run_dir, name: str) -> dict[str, list[str]]:
+    folder = run_dir / "logs" / f"{name}-seed0" / "scalars"
+    return {str(f.relative_to(folder)): f.read_text().splitlines() for f in sorted(folder.rglob("*.csv"))
+            if not f.name.startswith("seconds")}  # fmt: skip
+
+
+def test_a_resumed_run_is_the_uninterrupted_run(recipe, make_cfg, tmp_path):
+    # In-flight episodes, windows, histories, the env's generator and the scalar window continue exactly.
+    common = ["logger.backend=csv", "checkpoint.interval_frames=128", "collector.total_frames=768",
+              "eval.interval_frames=256", "logger.interval_frames=128", "eval.final_episodes=8"]  # fmt: skip
+    whole = recipe.train(make_cfg("task2_static_q", *common, f"run_dir={tmp_path / 'whole'}"))
+    # Stopped at an evaluation frame, so that the first part's closing evaluation is one the whole run has too.
+    recipe.train(make_cfg("task2_static_q", *common, "collector.total_frames=512", f"run_dir={tmp_path / 'parts'}"))
+    parts = recipe.train(make_cfg("task2_static_q", *common, "resume=true", f"run_dir={tmp_path / 'parts'}"))
+    assert _learning_record(parts) == _learning_record(whole)
+    assert _scalars(tmp_path / "parts", "task2_static_q") == _scalars(tmp_path / "whole", "task2_static_q")
+
+
+@pytest.mark.slow
+def test_kill_9_at_a_random_point_then_resume_is_the_uninterrupted_run(tmp_path):
+    mine = {"logger.backend": "csv", "logger.interval_frames": 512, "checkpoint.interval_frames": 512,
+            "eval.interval_frames": 1024, "collector.total_frames": 6144}  # fmt: skip
+    base = [o for o in SMOKE if o.split("=")[0] not in mine] + [f"{key}={value}" for key, value in mine.items()]
+    command = [sys.executable, str(RECIPES / "dqn.py"), "--config-name", "task2_static_q", *base]
+    env = dict(os.environ, WANDB_SILENT="true")
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    subprocess.run([*command, f"run_dir={whole}"], env=env, capture_output=True, check=True, timeout=300)
+
+    process = subprocess.Popen([*command, f"run_dir={killed}"], env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not list((killed / "checkpoint").glob("checkpoint-*/checksums.json")):
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(random.Random().uniform(0.0, 1.0))  # anywhere: mid-batch, mid-update, mid-log or mid-checkpoint
+    process.kill()
+    process.wait()
+    subprocess.run([*command, f"run_dir={killed}", "resume=true"], env=env, capture_output=True, check=True,
+                   timeout=300)  # fmt: skip
+    metrics = [json.loads((run / "metrics.json").read_text()) for run in (whole, killed)]
+    assert _learning_record(metrics[1]) == _learning_record(metrics[0])
+    assert _scalars(killed, "task2_static_q") == _scalars(whole, "task2_static_q")

@@ -288,6 +288,24 @@ class WarehouseEnv(EnvBase):
         rows.cells, rows.observation, rows.label, rows.box, rows.steps = cells.clone(), observation, label, box, steps
         return self._output(None)
 
+    # --- state beyond the tensordict: each row's world state and the generator, for exact resumes ---------
+    def get_extra_state(self) -> dict:
+        """What ``state_dict()`` carries beyond parameters: every row's world state and the generator's state."""
+        return {"rows": {name: getattr(self._rows, name).clone() for name in self._rows.__slots__},
+                "rng": self._rng.get_state()}  # fmt: skip
+
+    def set_extra_state(self, state: dict) -> None:
+        rows = state["rows"]
+        expected = self._rows.__slots__
+        if set(rows) != set(expected) or rows[expected[0]].shape[0] != self.batch_size[0]:
+            raise ConfigError(
+                f"WarehouseEnv: the saved state has {rows[next(iter(rows))].shape[0]} envs, fields {sorted(rows)}; "
+                f"this env has {self.batch_size[0]}, fields {sorted(expected)}."
+            )
+        for name, value in rows.items():
+            setattr(self._rows, name, value.to(self.device).clone())
+        self._rng.set_state(state["rng"])
+
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "WarehouseEnv")
         if seed is None:

@@ -14,6 +14,7 @@ from tensordict import TensorDictBase
 from torchrl.checkpoint import StopOnSignal
 from torchrl.collectors import Collector
 from torchrl.data import ReplayBuffer
+from torchrl.envs import TransformedEnv
 from torchrl.modules import EGreedyModule
 from tqdm import tqdm
 
@@ -25,7 +26,7 @@ from .learner import DQNLearner, LearnerGroup
 from .loggers import RunLogger
 from .run import RunStart
 
-__all__ = ["TrainResult", "Trainer", "describe", "flat_scalars"]
+__all__ = ["CollectorState", "TrainResult", "Trainer", "describe", "flat_scalars"]
 
 
 @dataclass
@@ -85,7 +86,9 @@ class Trainer:
     progress: dict[str, Any] = field(
         default_factory=lambda: {"frames": 0, "episodes": 0, "updates": 0, "seconds": 0.0, "eval_seconds": 0.0}
     )
-    history: dict[str, Any] = field(default_factory=lambda: {"evaluations": [], "episode_returns": [], "best": None})
+    history: dict[str, Any] = field(
+        default_factory=lambda: {"evaluations": [], "episode_returns": [], "best": None, "window": None}
+    )
 
     def __post_init__(self) -> None:
         cfg = self.config
@@ -98,6 +101,7 @@ class Trainer:
                 "progress": self.progress,
                 "history": self.history,
                 "learners": LearnerGroup(list(self.learners)),
+                "collector": CollectorState(self.collector),
                 "logger": self._logger_state,
             },
             replay_buffer=self.buffer if cfg.checkpoint.replay_buffer else None,
@@ -148,8 +152,8 @@ class Trainer:
         cfg, progress, history = self.config, self.progress, self.history
         every = _Cadence(progress["frames"])
         eps = self._set_epsilon()
-        losses: list[list[torch.Tensor]] = [[] for _ in self.learners]
-        returns: list[Any] = []
+        # What the next training-scalar row averages; in the checkpoints, so a resumed run logs the same row.
+        window = history["window"] = history["window"] or {"losses": [[] for _ in self.learners], "returns": []}
         stopped_early = False
         bar = tqdm(total=self.total_frames, initial=progress["frames"], unit="frame", dynamic_ncols=True,
                    disable=not cfg.logger.progress, desc=cfg.name)  # fmt: skip
@@ -161,21 +165,21 @@ class Trainer:
                 progress["frames"] += batch.numel()
                 finished = _finished_returns(batch, self.return_key)
                 history["episode_returns"] += finished
-                returns += finished
+                window["returns"] += finished
                 progress["episodes"] += len(finished)
                 self.buffer.extend(self.store(batch))
                 eps = self._set_epsilon()
                 if len(self.buffer) >= max(cfg.buffer.learning_starts, cfg.buffer.batch_size):
                     for _ in range(cfg.optim.updates_per_batch):
                         sample = self.buffer.sample()
-                        for learner, window in zip(self.learners, losses, strict=True):
-                            window.append(learner.update(sample))
+                        for learner, losses in zip(self.learners, window["losses"], strict=True):
+                            losses.append(float(learner.update(sample)))
                     progress["updates"] += cfg.optim.updates_per_batch
                 done = progress["frames"] >= self.total_frames
 
                 if every.reached("log", progress["frames"], cfg.logger.interval_frames):
-                    self.logger.log(self._train_scalars(eps, losses, returns), step=progress["frames"])
-                    losses, returns = [[] for _ in self.learners], []
+                    self.logger.log(self._train_scalars(eps, window), step=progress["frames"])
+                    window["losses"], window["returns"] = [[] for _ in self.learners], []
                 if every.reached("eval", progress["frames"], cfg.eval.interval_frames) or done:
                     evaluation = self.run_evaluation(cfg.eval.episodes)
                     history["evaluations"].append(evaluation)
@@ -192,9 +196,9 @@ class Trainer:
                 if done or stopped_early or stop.requested:
                     break
         bar.close()
-        self.collector.shutdown()
         train_seconds = self.elapsed()
-        self.save_checkpoint()  # the end of the run, or the point a signal stopped it
+        self.save_checkpoint()  # the end of the run, or the point a signal stopped it (before the collector goes)
+        self.collector.shutdown()
         if stop.requested:
             print(f"{stop.signal_name}: stopped at {progress['frames']:,} frames with a checkpoint in "
                   f"{self.checkpoints.directory}; continue with resume=true.")  # fmt: skip
@@ -230,16 +234,16 @@ class Trainer:
             eps = self.schedule.apply(module, self.progress["frames"], self.progress["episodes"])
         return eps
 
-    def _train_scalars(self, eps: float, losses: list[list[torch.Tensor]], returns: list[Any]) -> dict[str, float]:
+    def _train_scalars(self, eps: float, window: Mapping[str, list]) -> dict[str, float]:
         progress = self.progress
         scalars = {"train/epsilon": eps, "train/episodes": progress["episodes"], "train/updates": progress["updates"],
                    "time/seconds": self.elapsed()}  # fmt: skip
-        several = len(losses) > 1
-        for i, window in enumerate(losses):
-            if window:
-                scalars[f"train/loss_{i}" if several else "train/loss"] = float(torch.stack(window).mean())
-        if returns:
-            scalars |= flat_scalars("train", {"episode_reward": np.mean(returns, axis=0).tolist()})
+        several = len(window["losses"]) > 1
+        for i, losses in enumerate(window["losses"]):
+            if losses:
+                scalars[f"train/loss_{i}" if several else "train/loss"] = float(np.mean(losses))
+        if window["returns"]:
+            scalars |= flat_scalars("train", {"episode_reward": np.mean(window["returns"], axis=0).tolist()})
         return scalars
 
     def _update_bar(self, bar: tqdm, frames: int, eps: float) -> None:
@@ -249,6 +253,28 @@ class Trainer:
         best = self.history["best"]
         bar.update(frames)
         bar.set_postfix(reward=reward, eps=f"{eps:.3f}", best="-" if best is None else f"{self.score(best):.3f}")
+
+
+class CollectorState:
+    """A collector's in-flight state for a checkpoint: the tensordict it carries into the next batch (each env's
+    episode so far: observation window, histories, automaton state, episode return) and its env's world state
+    and generator, so that a resumed run continues every episode exactly where it was."""
+
+    def __init__(self, collector: Collector) -> None:
+        self.collector = collector
+
+    def _world(self):
+        env = self.collector.env
+        return env.base_env if isinstance(env, TransformedEnv) else env
+
+    def state_dict(self) -> dict[str, Any]:
+        # TorchRL keeps the carried tensordict in a private attribute and does not checkpoint it ("runtime
+        # environment state is not generally serializable"); ours is, all tensors.
+        return {"carrier": self.collector._carrier.state_dict(), "world": self._world().state_dict()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.collector._carrier.load_state_dict(state["carrier"], strict=False)  # adds the policy's outputs
+        self._world().load_state_dict(state["world"])
 
 
 class _Cadence:
