@@ -116,7 +116,8 @@ def train(cfg: DictConfig) -> dict:
         "name": config.name, "seed": config.seed, "config": run.record, "oracle_return": oracle_return,
         "paper_result": config.paper_result, **{k: result.progress[k] for k in ("frames", "episodes", "updates")},
         "train_seconds": result.train_seconds, "eval_seconds": result.progress["eval_seconds"],
-        "stopped_early": result.stopped_early, "final": final, "best": result.best, "evaluations": result.evaluations,
+        "stopped_early": result.stopped_early, "final": final, "best": result.best, "resumes": result.resumes,
+        "evaluations": result.evaluations,
         "train_paper_score": score if math.isfinite(score) else None,
         "episode_returns": [round(r, 2) for r in result.episode_returns],
     }  # fmt: skip

@@ -124,7 +124,7 @@ def train(cfg: DictConfig) -> dict:
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle": oracle,
         **{k: result.progress[k] for k in ("frames", "episodes", "updates")}, "train_seconds": result.train_seconds,
-        "eval_seconds": result.progress["eval_seconds"], "final": final, "best": result.best,
+        "eval_seconds": result.progress["eval_seconds"], "final": final, "best": result.best, "resumes": result.resumes,
         "evaluations": result.evaluations,
         "episode_rewards": [[round(r, 2) for r in rewards] for rewards in result.episode_returns],
     }  # fmt: skip

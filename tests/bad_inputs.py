@@ -31,6 +31,7 @@ from torchrl_ltl.errors import (
     LTLSyntaxError,
     MalformedMapError,
     TorchRLLTLError,
+    TranslationBudgetError,
     UnknownPropositionError,
 )
 from torchrl_ltl.evaluation import JointOracle, Oracle, evaluate, evaluate_agents
@@ -141,6 +142,14 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     ),
     ("make_warehouse_env task='GF c'", lambda: make_warehouse_env(2, task="GF c"), UnknownPropositionError, r"c"),
     ("LDGBA.from_ltl syntax", lambda: LDGBA.from_ltl("GF (a &"), LTLSyntaxError, r"GF \(a &"),
+    ("LDGBA.from_ltl timeout=0", lambda: LDGBA.from_ltl("GF a", timeout=0), ConfigError, r"timeout=0: expected"),
+    ("LDGBA.from_ltl max_states=0", lambda: LDGBA.from_ltl("GF a", max_states=0), ConfigError, r"max_states=0"),
+    (
+        "LDGBA.from_ltl over max_states",
+        lambda: LDGBA.from_ltl("FG a | GF b", max_states=1),
+        TranslationBudgetError,
+        r"needs more than max_states=1",
+    ),
     # --- oracles and evaluation
     (
         "Oracle reward=nan",

@@ -12,6 +12,7 @@ __all__ = [
     "HOAParseError",
     "UnknownPropositionError",
     "TooManyPropositionsError",
+    "TranslationBudgetError",
     "AutomatonStructureError",
     "MalformedMapError",
     "ProbabilityError",
@@ -38,6 +39,10 @@ class UnknownPropositionError(TorchRLLTLError):
 
 class TooManyPropositionsError(TorchRLLTLError):
     """More than 16 atomic propositions: the label alphabet 2^|AP| would not fit a lookup table."""
+
+
+class TranslationBudgetError(TorchRLLTLError):
+    """An LTL translation that needs more seconds or automaton states than its budget allows."""
 
 
 class AutomatonStructureError(TorchRLLTLError):

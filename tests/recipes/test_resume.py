@@ -88,14 +88,21 @@ def test_resume_guards(recipe, make_cfg):
 
 def test_changed_settings_on_resume_are_applied_or_refused(recipe, make_cfg, tmp_path, capsys):
     recipe.train(make_cfg("task2_static_q"))
-    changed = ["resume=true", "env.num_envs=16", "network.dual_lstm.observation_hidden=7"]
+    changed = ["resume=true", "env.num_envs=16", "network.dual_lstm.observation_hidden=7", "resume_changes=true"]
     with pytest.raises(ConfigError, match=r"env\.num_envs: 8 -> 16.*network\.dual_lstm\.observation_hidden: 20 -> 7"):
-        recipe.train(make_cfg("task2_static_q", *changed))
-    # A new learning rate is applied to the restored optimiser, not only recorded.
-    metrics = recipe.train(make_cfg("task2_static_q", "resume=true", "optim.lr=0.5", "collector.total_frames=384"))
+        recipe.train(make_cfg("task2_static_q", *changed))  # the saved state has another shape: never
+    with pytest.raises(
+        ConfigError, match=r"changed learning settings \(optim\.lr: 0\.001 -> 0\.5\).*resume_changes=true"
+    ):
+        recipe.train(make_cfg("task2_static_q", "resume=true", "optim.lr=0.5"))
+    # With the flag the new learning rate is applied to the restored optimiser, and recorded.
+    metrics = recipe.train(make_cfg("task2_static_q", "resume=true", "resume_changes=true", "optim.lr=0.5",
+                                    "collector.total_frames=384"))  # fmt: skip
     assert "optim.lr: 0.001 -> 0.5" in capsys.readouterr().out
     learner = RunCheckpoint.read(_newest(tmp_path / "run"), "learners")["learners"][0]
     assert [g["lr"] for g in learner["optimizer"]["param_groups"]] == [0.5] and metrics["config"]["optim"]["lr"] == 0.5
+    assert metrics["resumes"] == [{"frames": 256, "changes": {"collector.total_frames": [256, 384],
+                                                              "optim.lr": [0.001, 0.5]}}]  # fmt: skip
 
 
 def test_damaged_checkpoint_falls_back_or_names_the_file(recipe, make_cfg, tmp_path):

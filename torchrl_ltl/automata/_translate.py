@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator
 
 import spot
 
+from ._budget import Budget
 from ._gfm import gfm_certificate
 from ._omega import OmegaAutomaton
 from ._semidet import (
@@ -65,18 +66,29 @@ def _certified(t: ClassTables) -> bool:
 
 
 def _best(
-    make: Callable[..., spot.twa_graph], aps: tuple[str, ...], given: spot.twa_graph | None = None
+    make: Callable[..., spot.twa_graph],
+    aps: tuple[str, ...],
+    given: spot.twa_graph | None = None,
+    budget: Budget | None = None,
 ) -> ClassTables:
     best: ClassTables | None = None
+    capped = False  # a construction stopped at the budget's state limit
     tgba = make("GeneralizedBuchi", "deterministic")
-    attempts = ([given] if given is not None else []) + [tgba] + list(_more_candidates(make, tgba))
+    attempts = ([given] if given is not None else []) + [tgba] + list(_more_candidates(make, tgba, budget))
     for twa in attempts:
+        if budget is not None:
+            budget.check(states=None if best is None else best.num_states)
         aut = read_twa(twa, aps)
         for name, build in _constructions(aut):
             limit = None if best is None else max(_MIN_LIMIT, _GROWTH * best.num_states)
+            if budget is not None:
+                budget.check()
+                capped_here = limit is None or limit > budget.max_states
+                limit = budget.max_states if capped_here else limit
             try:
                 tables = build(limit)
             except TooLarge:
+                capped = capped or (budget is not None and capped_here)
                 continue
             if tables is None:
                 continue
@@ -89,28 +101,38 @@ def _best(
                 best = tables
             else:
                 assert name == "jumps", f"the {name} construction failed its good-for-MDPs check"
+    if best is None and capped:
+        raise budget.too_many_states()
+    if budget is not None and best is not None:
+        budget.check(states=best.num_states)
     # Only an automaton without any accepting run (acceptance ``f``) fits no construction.
     return best if best is not None else only_sink(aut.alphabet, 1)
 
 
-def _more_candidates(make: Callable[..., spot.twa_graph], tgba: spot.twa_graph) -> Iterator[spot.twa_graph]:
+def _more_candidates(
+    make: Callable[..., spot.twa_graph], tgba: spot.twa_graph, budget: Budget | None
+) -> Iterator[spot.twa_graph]:
     """Spot automata to try after the deterministic-preferring TGBA (none if that one is deterministic)."""
     if spot.is_deterministic(tgba):
         return
+    if budget is not None:
+        budget.check()
     generic = make("generic", "deterministic")
     yield generic
     if not generic.acc().is_parity()[0]:  # (Büchi and co-Büchi are parity conditions too)
+        if budget is not None:
+            budget.check()
         yield make("parity", "deterministic")
 
 
-def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...]) -> ClassTables:
+def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for an LTL formula."""
-    return _best(lambda *opts: spot.translate(formula, *opts), aps)
+    return _best(lambda *opts: spot.translate(formula, *opts), aps, budget=budget)
 
 
-def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...]) -> ClassTables:
+def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for a Spot automaton (any acceptance)."""
     if not twa.is_existential():
         twa = spot.remove_alternation(twa)
     # The automaton as given comes first: an LDGBA written as HOA (ours, Owl's) reads back as it was.
-    return _best(lambda *opts: spot.postprocess(twa, *opts), aps, given=twa)
+    return _best(lambda *opts: spot.postprocess(twa, *opts), aps, given=twa, budget=budget)

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from ..errors import AutomatonStructureError, TooManyPropositionsError, UnknownPropositionError
+from ._budget import DEFAULT_MAX_STATES, DEFAULT_SECONDS, Budget
 from ._graph import accepting_sccs, distinct_edges
 
 __all__ = ["LDGBA", "LDGBATensors", "MAX_PROPOSITIONS"]
@@ -214,7 +215,14 @@ class LDGBA:
         )
 
     @classmethod
-    def from_ltl(cls, formula: str, aps: Sequence[str] | None = None) -> LDGBA:
+    def from_ltl(
+        cls,
+        formula: str,
+        aps: Sequence[str] | None = None,
+        *,
+        timeout: float = DEFAULT_SECONDS,
+        max_states: int = DEFAULT_MAX_STATES,
+    ) -> LDGBA:
         """Translate an LTL formula with Spot and make the result limit-deterministic.
 
         Spot's small transition-based generalized Büchi automaton (deterministic when Spot finds one) is
@@ -229,11 +237,15 @@ class LDGBA:
                 UTF-8 operators ``□ ◇ ○ ∧ ∨ ¬``.
             aps: proposition order (bit ``i`` of a label is ``aps[i]``); default: the formula's propositions,
                 sorted. Extra names are allowed (the world may have more labels than the task uses).
+            timeout: wall seconds the translation may take (``math.inf``: no limit). Long formulas run in a
+                worker process, so the timeout and Ctrl-C stop them at once.
+            max_states: states the LDGBA, and every automaton built on the way to it, may have.
 
         Raises:
             LTLSyntaxError: the formula does not parse (the message shows a caret under the error).
             UnknownPropositionError: ``aps`` lacks a proposition of the formula (the message names them).
             TooManyPropositionsError: more than 16 propositions.
+            TranslationBudgetError: the translation needs more than ``timeout`` seconds or ``max_states`` states.
 
         Examples:
             >>> from torchrl_ltl.automata import LDGBA
@@ -247,12 +259,20 @@ class LDGBA:
             >>> LDGBA.from_ltl("□◇a", aps=["b", "a"]).aps
             ('b', 'a')
         """
+        import spot
+
         from ._spot import formula_aps, parse_formula, resolve_aps
         from ._translate import ldgba_tables_from_formula
+        from ._worker import IN_PROCESS_LENGTH, translate_in_worker
 
+        budget = Budget(str(formula), seconds=timeout, max_states=max_states)
         parsed = parse_formula(formula)
         aps = resolve_aps(formula_aps(parsed), aps, source=f"the formula {str(formula)!r}")
-        return cls._from_class_tables(ldgba_tables_from_formula(parsed, aps), formula=str(formula))
+        if spot.length(parsed) > IN_PROCESS_LENGTH:
+            tables = translate_in_worker(str(parsed), aps, budget)
+        else:
+            tables = ldgba_tables_from_formula(parsed, aps, budget)
+        return cls._from_class_tables(tables, formula=str(formula))
 
     @classmethod
     def from_spot(cls, twa, aps: Sequence[str] | None = None, formula: str | None = None) -> LDGBA:

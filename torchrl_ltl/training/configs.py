@@ -363,6 +363,9 @@ class ExperimentConfig:
     run_dir: str = "runs/${name}/seed${seed}"  # outputs: checkpoint/, best_policy/, metrics.json, model.pt...
     # true: continue the run in run_dir from its newest checkpoint; false refuses to overwrite one
     resume: bool = False
+    # with resume=true, also take changed learning settings (optim, loss, exploration, replay batch...), recorded
+    # in metrics.json; without, only the run's length, evaluation, logging, checkpoint and output settings change
+    resume_changes: bool = False
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     buffer: ReplayConfig = field(default_factory=ReplayConfig)
@@ -374,6 +377,11 @@ class ExperimentConfig:
 
     #: Keys a resumed run must keep (dotted prefixes): they shape the saved state or what was logged means.
     frozen_on_resume: ClassVar[tuple[str, ...]] = ()
+    #: Keys a resumed run may change freely: how long it runs, how it is evaluated, logged, saved and drawn.
+    free_on_resume: ClassVar[tuple[str, ...]] = (
+        "resume", "resume_changes", "threads", "collector.total_frames", "eval", "logger.interval_frames",
+        "logger.progress", "logger.mode", "checkpoint", "outputs", "paper_result",
+    )  # fmt: skip
 
     def check(self, prefix: str) -> None:
         num_envs = self.env.num_envs  # every recipe's env section has num_envs

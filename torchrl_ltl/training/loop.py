@@ -37,6 +37,7 @@ class TrainResult:
     evaluations: list[dict[str, Any]]  # every evaluation, in order
     episode_returns: list[Any]  # every finished training episode's return (a list per agent for several)
     best: dict[str, Any] | None  # the evaluation of the best policy (saved in <run_dir>/best_policy)
+    resumes: list[dict[str, Any]]  # each resume: the frames it continued from, the settings it changed
     stopped_early: bool  # eval.stop_ratio reached
     signal: str | None = None  # the signal that stopped the run (after a checkpoint), if one did
     train_seconds: float = 0.0
@@ -87,7 +88,7 @@ class Trainer:
         default_factory=lambda: {"frames": 0, "episodes": 0, "updates": 0, "seconds": 0.0, "eval_seconds": 0.0}
     )
     history: dict[str, Any] = field(
-        default_factory=lambda: {"evaluations": [], "episode_returns": [], "best": None, "window": None}
+        default_factory=lambda: {"evaluations": [], "episode_returns": [], "best": None, "window": None, "resumes": []}
     )
 
     def __post_init__(self) -> None:
@@ -112,6 +113,8 @@ class Trainer:
         if self.start.resume_from is not None:
             state = RunCheckpoint.read(self.start.resume_from, "logger")
             self.checkpoints.restore()  # learners, buffer, counters, histories and, last, the RNG state
+            self.history.setdefault("resumes", []).append({"frames": self.progress["frames"],
+                                                           "changes": self.start.changes or {}})  # fmt: skip
         self.logger = RunLogger(
             str(cfg.logger.backend),
             exp_name=f"{cfg.name}-seed{cfg.seed}",
@@ -207,6 +210,7 @@ class Trainer:
             evaluations=history["evaluations"],
             episode_returns=history["episode_returns"],
             best=history["best"],
+            resumes=history["resumes"],
             stopped_early=stopped_early,
             signal=stop.signal_name,
             train_seconds=train_seconds,

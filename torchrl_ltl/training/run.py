@@ -30,6 +30,7 @@ class RunStart:
     resume_from: Path | None
     record: dict[str, Any]  # the config as plain data (metrics.json, the checkpoint, the logger's hparams)
     started: float  # time.perf_counter() when the run started: wall times include the setup
+    changes: dict[str, list[Any]] | None = None  # on resume, the settings changed since the checkpoint: [old, new]
 
 
 def start_run(config: ExperimentConfig) -> RunStart:
@@ -44,10 +45,10 @@ def start_run(config: ExperimentConfig) -> RunStart:
     torch.set_num_threads(config.threads)
     check_device(config.device)
     run_dir, record = Path(config.run_dir), config_dict(config)
-    resume_from = None
+    resume_from, changes = None, None
     if config.resume:
         resume_from = RunCheckpoint.newest_usable(run_dir, replay_buffer=config.checkpoint.replay_buffer)
-        _check_resume(RunCheckpoint.read(resume_from, "config"), record, config.frozen_on_resume)
+        changes = _check_resume(RunCheckpoint.read(resume_from, "config"), record, config)
         components = RunCheckpoint.read_manifest(resume_from)["components"]
         if config.checkpoint.replay_buffer and "replay_buffer" not in components:
             raise ConfigError(
@@ -68,7 +69,7 @@ def start_run(config: ExperimentConfig) -> RunStart:
             f"run_dir={str(run_dir)!r} cannot be written ({error.strerror}); choose another run_dir."
         ) from None
     seed_everything(config.seed)
-    return RunStart(run_dir=run_dir, resume_from=resume_from, record=record, started=started)
+    return RunStart(run_dir=run_dir, resume_from=resume_from, record=record, started=started, changes=changes)
 
 
 def report(metrics: Mapping[str, Any], keys: Sequence[str]) -> int:
@@ -96,20 +97,34 @@ def exit_code(signal_name: str | None) -> int:
     return 0 if signal_name is None else 128 + int(getattr(signal, signal_name))
 
 
-def _check_resume(saved: Mapping[str, Any], current: Mapping[str, Any], frozen: Iterable[str]) -> None:
-    changed = {
-        key: (old, new) for key, (old, new) in _diff(flatten(saved), flatten(current)).items() if key != "resume"
-    }
-    refused = [key for key in changed if any(key == f or key.startswith(f"{f}.") for f in frozen)]
-    if refused:
-        details = ", ".join(f"{key}: {changed[key][0]!r} -> {changed[key][1]!r}" for key in refused)
+def _check_resume(saved: Mapping[str, Any], current: Mapping[str, Any], config: ExperimentConfig) -> dict[str, list]:
+    """The settings changed since the checkpoint, if the run may take them (see ``ExperimentConfig``)."""
+    changed = {key: [old, new] for key, (old, new) in _diff(flatten(saved), flatten(current)).items()}
+
+    def among(key: str, prefixes: Iterable[str]) -> bool:
+        return any(key == p or key.startswith(f"{p}.") for p in prefixes)
+
+    frozen = [key for key in changed if among(key, config.frozen_on_resume)]
+    guarded = [key for key in changed if not among(key, (*config.frozen_on_resume, *config.free_on_resume))]
+
+    def listing(keys: Iterable[str]) -> str:
+        return ", ".join(f"{key}: {changed[key][0]!r} -> {changed[key][1]!r}" for key in keys)
+
+    if frozen:
         raise ConfigError(
-            f"resume=true with changed settings the saved run cannot take ({details}); resume with the run's own "
-            "values, or start a new run (another run_dir or seed)."
+            f"resume=true with changed settings the saved run cannot take ({listing(frozen)}); resume with the run's "
+            "own values, or start a new run (another run_dir or seed)."
         )
+    if guarded and not config.resume_changes:
+        raise ConfigError(
+            f"resume=true with changed learning settings ({listing(guarded)}); the resumed run would not be the one "
+            "that was interrupted. Resume with the run's own values, or pass resume_changes=true to apply them from "
+            "here on (they are recorded in metrics.json)."
+        )
+    changed = {key: value for key, value in changed.items() if key not in ("resume", "resume_changes")}
     if changed:
-        details = ", ".join(f"{key}: {old!r} -> {new!r}" for key, (old, new) in changed.items())
-        print(f"resuming with changed settings, applied from here on: {details}")
+        print(f"resuming with changed settings, applied from here on: {listing(changed)}")
+    return changed
 
 
 def _diff(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
