@@ -66,13 +66,13 @@ def train(cfg: DictConfig) -> dict:
 
     # Envs: one for the collector (with the episode return for the training curve), one for evaluation.
     # Each keeps its own window / history state, so they are never shared.
-    def make_env(num_envs: int, seed: int, world=model, task=ldgba):
-        return make_task_env(config.env, world, task, num_envs=num_envs, max_steps=max_steps, seed=seed,
+    def make_env(num_envs: int, seed: int, world=model, task=ldgba, steps=max_steps):
+        return make_task_env(config.env, world, task, num_envs=num_envs, max_steps=steps, seed=seed,
                              device=config.device)  # fmt: skip
 
     train_env = make_env(config.env.num_envs, config.seed)
     train_env.append_transform(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]))
-    eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed)
+    eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed, steps=eval_steps)
 
     # Exact optimum of the fully observable product (same reward, discount and episode length).
     oracle_return = None

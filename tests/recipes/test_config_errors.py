@@ -51,7 +51,6 @@ def _messages(error: BaseException | None) -> str:
         (["exploration.eps_init=0.01"], r"exploration\.eps_end=0\.05 exceeds exploration\.eps_init=0\.01"),
         (["exploration.annealing_fraction=0"], r"exploration\.annealing_fraction=0\.0: expected a number in \(0, 1\]"),
         (["buffer.batch_size=4096"], r"buffer\.batch_size=4096 exceeds buffer\.size=1024"),
-        (["eval.steps=601"], r"eval\.steps=601 exceeds env\.max_steps=600"),
         (["optim.lr=-1"], r"optim\.lr=-1\.0: expected a number in \(0, inf\)"),
         (["seed=-1"], r"seed=-1: expected an integer in \[0, 4,294,967,295\]"),
         (["seed=4294967296"], r"seed=4294967296: expected an integer in \[0, 4,294,967,295\]"),

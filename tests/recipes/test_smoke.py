@@ -7,6 +7,10 @@ import json
 import pytest
 import torch
 
+from torchrl_ltl.automata import LDGBA
+from torchrl_ltl.envs import paper_gridworld
+from torchrl_ltl.evaluation import Oracle
+
 from .conftest import EXPERIMENTS
 
 
@@ -50,3 +54,14 @@ def test_variants_n_step_soft_update_figures(recipe, make_cfg, tmp_path):
     assert metrics["frames"] == 256 and metrics["updates"] == 2 * 2
     for figure in ("reward_curve.png", "path.png"):
         assert (tmp_path / "run" / figure).stat().st_size > 10_000
+
+
+def test_evaluation_episodes_may_outlast_training_episodes(recipe, make_cfg):
+    # Training on 20-move episodes, scored on 40-move ones against the oracle of 40 moves.
+    metrics = recipe.train(make_cfg("task2_static_q_spot", "env.max_steps=20", "eval.steps=40"))
+    assert metrics["final"]["steps"] == 40 and metrics["config"]["env"]["max_steps"] == 20
+    model = paper_gridworld("task")
+    oracle = Oracle(model, LDGBA.from_ltl(model.metadata["paper"].formula, aps=model.aps), gamma=0.99)
+    assert metrics["oracle_return"] == pytest.approx(oracle.expected(40)["return_mean"])
+    # 8 envs x 32 steps: every env ends a 20-move training episode (ε-jumps aside), none a 40-move one.
+    assert 8 <= metrics["episodes"] <= 16

@@ -312,7 +312,8 @@ class EvalConfig:
 
     interval_frames: int = knob(150_000, low=1)  # frames between evaluations
     episodes: int = knob(32, low=1)  # episodes per evaluation (the same ones each time: eval.seed)
-    steps: Optional[int] = knob(None, low=1)  # world moves per evaluation episode; null: max_steps
+    # world moves per evaluation episode (may exceed the training episodes' env.max_steps); null: env.max_steps
+    steps: Optional[int] = knob(None, low=1)
     num_envs: int = knob(32, low=1)  # evaluation envs stepped together
     seed: int = knob(12345, low=0, high=_SEED_MAX)  # seed of every evaluation (env and ε-jump draws)
     final_episodes: int = knob(256, low=0)  # episodes of the final evaluation (the results number); 0: none
@@ -413,9 +414,6 @@ class DQNConfig(ExperimentConfig):
                 f"env.history={self.env.history} with network.kind={self.network.kind}: the dual LSTM reads a "
                 "history (env.history=q or label), the baselines read the observation window only (env.history=null)."
             )
-        steps, max_steps = self.eval.steps, self.env.max_steps
-        if steps is not None and max_steps is not None and steps > max_steps:
-            raise ConfigError(f"eval.steps={steps} exceeds env.max_steps={max_steps}, where episodes end.")
 
 
 @dataclass
