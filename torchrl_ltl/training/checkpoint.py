@@ -73,7 +73,7 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
     Examples:
         >>> import tempfile, torch
         >>> from pathlib import Path
-        >>> from tensordict import TensorDict, is_tensor_collection
+        >>> from tensordict import TensorDict
         >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
         >>> rb = TensorDictReplayBuffer(storage=LazyTensorStorage(1000))
         >>> _ = rb.extend(TensorDict({"x": torch.arange(4.0)}, [4]))
@@ -117,10 +117,10 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
             shape = next(iter(arrays.values())).shape[: component.storage.ndim]
             data = TensorDict({tuple(key.split("/")): value for key, value in arrays.items()}, batch_size=shape)
             for key in sorted(state["nested"], key=lambda k: k.count("/")):  # parents first
-                path, batch_size = tuple(key.split("/")), torch.Size(state["nested"][key])
-                if data.get(path, None) is None:  # a nested tensordict without leaves
-                    data.set(path, TensorDict({}, batch_size=batch_size))
-                data.get(path).batch_size = batch_size
+                nested_key, batch_size = tuple(key.split("/")), torch.Size(state["nested"][key])
+                if data.get(nested_key, None) is None:  # a nested tensordict without leaves
+                    data.set(nested_key, TensorDict({}, batch_size=batch_size))
+                data.get(nested_key).batch_size = batch_size
             component.storage.set(slice(0, state["filled"]), data.to(component.storage.device))
         component.writer.load_state_dict(state["writer"])
 
