@@ -1,22 +1,34 @@
 """Cost of the DQN recipe's two hot paths per torch thread count: one collector batch and one gradient step.
 
 Usage:
-    python benchmarks/dqn_step_cost.py [--config task2_static_q] [--threads 1 2] [--batches 30] [--updates 50]
+    python benchmarks/dqn_step_cost.py [--config task2_static_q] [--threads 1 2] [--batch-size 256]
+        [--batches 30] [--updates 50] [--baseline dc43e14] [--rounds 3]
 
-Builds the recipe's env, Q-network, collector, replay buffer and loss from the experiment config (with its
-defaults: 64 envs, 512 frames per batch, batches of 256), then times, per thread count, the mean wall
-time of a collector batch (env steps, transforms and the ε-greedy policy) and of one update (sample,
-loss, backward, clipping, Adam, target update) after a warm-up. This is why the recipe defaults to
-``threads=1``: the tensors are small, and a second intra-op thread only adds synchronisation — a lot of
-it when the cores are shared with other processes.
+Builds the recipe's env, Q-network (the dual LSTM over a window of 5 and a history of 3 on Task 2),
+collector, replay buffer and loss from the experiment config (64 envs, 512 frames per batch, its n-step
+returns and target updates, batches of ``--batch-size``), then times, per thread count, the mean wall time
+of a collector batch (env steps, transforms and the ε-greedy policy) and of one update (sample, loss,
+backward, clipping, Adam, target update) after a warm-up.
+
+With ``--baseline <git revision>`` the same measurement of that revision of the project (checked out into a
+temporary worktree, its own benchmark script run there with one thread) alternates with this one's for
+``--rounds`` rounds, so both are measured in the same run on the same, possibly busy, machine; the medians
+over rounds and their ratio are printed. One thread is the recipe's default (``threads=1``): the tensors are
+small, and a second intra-op thread only adds synchronisation.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 from tensordict.nn import TensorDictSequential
@@ -33,7 +45,8 @@ from torchrl_ltl.training import (
     task_world,
 )
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = ROOT / "recipes" / "config"
 
 
 def measure(config: DQNConfig, threads: int, batches: int, updates: int) -> tuple[float, float]:
@@ -68,21 +81,57 @@ def measure(config: DQNConfig, threads: int, batches: int, updates: int) -> tupl
     return per_batch, (time.perf_counter() - start) / updates
 
 
+def baseline_update_ms(revision: str, worktree: Path, args: argparse.Namespace) -> float:
+    """One update's milliseconds on one thread, as the benchmark script of ``revision`` measures it."""
+    command = [sys.executable, "benchmarks/dqn_step_cost.py", "--config", args.config, "--threads", "1",
+               "--batches", str(args.batches), "--updates", str(args.updates)]  # fmt: skip
+    env = dict(os.environ, PYTHONPATH=str(worktree))  # that revision's package, not the installed one
+    output = subprocess.run(command, cwd=worktree, env=env, check=True, capture_output=True, text=True).stdout
+    row = re.search(r"^\| 1 \| [\d.]+ ms \| ([\d.]+) ms \|$", output, flags=re.M)
+    if row is None:
+        raise SystemExit(f"no one-thread row in the output of {revision}'s benchmark:\n{output}")
+    return float(row.group(1))
+
+
+def compare(config: DQNConfig, args: argparse.Namespace) -> None:
+    """Alternate this revision's one-thread update with ``args.baseline``'s; print medians and their ratio."""
+    with tempfile.TemporaryDirectory() as tmp:
+        worktree = Path(tmp) / "baseline"
+        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(worktree), args.baseline], cwd=ROOT,
+                       check=True)  # fmt: skip
+        try:
+            ours, theirs = [], []
+            for round_ in range(args.rounds):
+                ours.append(measure(config, 1, args.batches, args.updates)[1] * 1e3)
+                theirs.append(baseline_update_ms(args.baseline, worktree, args))
+                print(f"round {round_ + 1}: update {ours[-1]:.1f} ms, {args.baseline}: {theirs[-1]:.1f} ms")
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=True)
+    mine, base = float(np.median(ours)), float(np.median(theirs))
+    print(f"\none update on one thread, median of {args.rounds} rounds: {mine:.1f} ms; {args.baseline}: {base:.1f} ms "
+          f"(its own config's batch); ratio {mine / base:.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="task2_static_q")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--batches", type=int, default=30)
     parser.add_argument("--updates", type=int, default=50)
+    parser.add_argument("--batch-size", type=int, default=256, help="frames per update (the config's: 512)")
+    parser.add_argument("--baseline", default=None, help="a git revision to measure beside this one")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds with --baseline")
     args = parser.parse_args()
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose(config_name=args.config)
+        cfg = compose(config_name=args.config, overrides=[f"buffer.batch_size={args.batch_size}"])
     frames, batch = cfg.collector.frames_per_batch, cfg.buffer.batch_size
     print(f"| threads | collector batch ({frames} frames) | update (batch {batch}) |")
     print("|---|---|---|")
     for threads in args.threads:
         per_batch, per_update = measure(load_config(cfg, DQNConfig), threads, args.batches, args.updates)
         print(f"| {threads} | {per_batch * 1e3:.1f} ms | {per_update * 1e3:.1f} ms |")
+    if args.baseline:
+        compare(load_config(cfg, DQNConfig), args)
 
 
 if __name__ == "__main__":

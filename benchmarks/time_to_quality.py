@@ -1,33 +1,33 @@
-"""Wall-clock seconds of the DQN recipe until the greedy policy reaches a ratio to the oracle's optimum.
+"""Frames and wall-clock seconds of the DQN recipe until the greedy policy reaches 0.9 of the oracle, and whether it
+stays there.
 
 Usage:
-    python benchmarks/time_to_quality.py [--config task2_static_q] [--seeds 0 1 2] [--target 0.9]
-        [--threads 1] [--interval 100000] [--out results/time_to_quality] [override ...]
+    python benchmarks/time_to_quality.py [--configs task2_static_q task2_static_label task2_static_q_spot]
+        [--seeds 0 1 2 3 4] [--target 0.9] [--floor 0.8] [--threads 1] [--runs runs/time_to_quality]
+        [--out results/time_to_quality] [--from-runs] [override ...]
 
-Each seed runs the command ``recipes/dqn.py`` with ``eval.stop_ratio=<target>``: greedy evaluations (32 fixed-seed
-episodes of the paper's length) every ``--interval`` frames, stopping at the first one whose
-``ratio_to_oracle`` (mean accumulated reward over the fully observable optimum) reaches the target, or at
-the config's ``collector.total_frames``. The clock starts when the run starts: building the envs, the
-oracle's value iteration and every evaluation count. After stopping, the recipe's final evaluation (256
-episodes from the same evaluation seed) confirms the ratio the run stopped at; both are printed.
+Each (config, seed) runs ``recipes/dqn.py`` to its full length (the grid experiments: 409,600 frames with a
+greedy evaluation of 32 fixed-seed episodes of the paper's length every 20,480 frames) into
+``<runs>/<config>/seed<k>``; a run whose ``metrics.json`` is already there is read, not re-run (so an
+interrupted benchmark continues, and ``--from-runs`` only summarises). The clock is the run's own: building
+the envs, the oracle's value iteration and every evaluation count.
 
-With ``--from-runs runs/grid`` nothing is trained: the curves of finished recipe runs
-(``runs/grid/<config>/seed*/metrics.json``, e.g. from ``benchmarks/paper_grid.sh``, which evaluates every
-150,000 frames and does not stop early) are summarised the same way.
-
-Prints, per seed, the curve ``seconds, frames, ratio`` and then one summary line per seed; writes
-``<out>.json`` (the curves and summaries) and ``<out>.png`` (ratio vs seconds). Extra arguments are Hydra
-overrides of the recipe (e.g. ``env.num_envs=128``). Runs use ``threads`` torch threads (``--threads``,
-default 1: on a shared 2-core machine a second intra-op thread slows these small ops down).
+Per run: frames and seconds to the first evaluation with ``ratio_to_oracle >= target``, the lowest ratio of
+the evaluations after it, and the final ratio: the recipe's final evaluation, 256 held-out episodes
+(``eval.final_seed``) of the best evaluated policy. Per config: the median and worst frames and seconds, and
+whether every seed kept every later evaluation ``>= floor`` and finished ``>= target``. Writes
+``<out>.json`` after every run (with the machine's load average at each run's start and end: timings on a
+busy machine are slower) and ``<out>.png`` (ratio against frames, one panel per config). Extra arguments
+are Hydra overrides of every run (e.g. ``env.num_envs=128``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -35,103 +35,128 @@ from matplotlib.figure import Figure
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPE = ROOT / "recipes" / "dqn.py"
+CONFIGS = ["task2_static_q", "task2_static_label", "task2_static_q_spot"]
 
 
-def run_seed(args: argparse.Namespace, seed: int, run_dir: Path) -> dict:
-    overrides = [
-        f"seed={seed}",
-        f"threads={args.threads}",
-        f"run_dir={run_dir}",
-        f"eval.interval_frames={args.interval}",
-        f"eval.stop_ratio={args.target}",
-        "logger.backend=none",
-        "logger.progress=false",
-        "checkpoint.interval_frames=null",
-        "outputs.figures=false",
-        *args.overrides,
-    ]
-    subprocess.run([sys.executable, str(RECIPE), "--config-name", args.config, *overrides], check=True)
-    metrics = json.loads((run_dir / "metrics.json").read_text())
-    return dict(summarise(metrics, args.target), overrides=overrides)
+def run(args: argparse.Namespace, config: str, seed: int) -> dict:
+    """The metrics of one run, training it unless its run folder already holds them."""
+    run_dir = Path(args.runs) / config / f"seed{seed}"
+    metrics_file = run_dir / "metrics.json"
+    load = {"start": os.getloadavg()[0]}
+    if not metrics_file.exists():
+        if args.from_runs:
+            raise SystemExit(f"{metrics_file} is missing: run without --from-runs to train it.")
+        overrides = [f"seed={seed}", f"threads={args.threads}", f"run_dir={run_dir}", "logger.backend=none",
+                     "logger.progress=false", "checkpoint.interval_frames=null", *args.overrides]  # fmt: skip
+        subprocess.run([sys.executable, str(RECIPE), "--config-name", config, *overrides], check=True)
+        load["end"] = os.getloadavg()[0]
+        (run_dir / "load.json").write_text(json.dumps(load))
+    metrics = json.loads(metrics_file.read_text())
+    saved_load = run_dir / "load.json"
+    return summarise(metrics, args.target, json.loads(saved_load.read_text()) if saved_load.exists() else None)
 
 
-def summarise(metrics: dict, target: float) -> dict:
-    """The ratio-vs-seconds curve of one run's metrics and the first evaluation reaching ``target``."""
+def summarise(metrics: dict, target: float, load: dict | None = None) -> dict:
+    """One run's curve, its first evaluation reaching ``target``, the lowest after it and the final ratio."""
     curve = [(e["seconds"], e["frames"], e["ratio_to_oracle"]) for e in metrics["evaluations"]]
-    reached = next(((s, f, r) for s, f, r in curve if r >= target), None)
+    first = next((i for i, (_, _, ratio) in enumerate(curve) if ratio >= target), None)
     final = metrics["final"] or {}
     return {
+        "config": metrics["name"],
         "seed": metrics["seed"],
-        "curve": curve,
-        "reached": reached is not None,
-        "seconds": None if reached is None else reached[0],
-        "frames": None if reached is None else reached[1],
-        "ratio": None if reached is None else reached[2],
-        "confirmed_ratio": final.get("ratio_to_oracle"),
-        "confirmed_episodes": final.get("episodes"),
+        "frames": None if first is None else curve[first][1],
+        "seconds": None if first is None else curve[first][0],
+        "min_after": None if first is None else min(ratio for _, _, ratio in curve[first:]),
+        "final_ratio": final.get("ratio_to_oracle"),
+        "final_episodes": final.get("episodes"),
+        "final_policy": final.get("policy"),
+        "final_policy_frames": final.get("policy_frames"),
+        "final_last_ratio": (metrics.get("final_last") or final).get("ratio_to_oracle"),
+        "final_trap_rate": final.get("trap_rate"),
+        "run_frames": metrics["frames"],
+        "run_seconds": metrics["train_seconds"],
         "oracle_return": metrics["oracle_return"],
-        "eval_seconds": metrics["eval_seconds"],
-        "final_frames": metrics["frames"],
+        "load_average": load,
+        "curve": curve,
     }
 
 
-def plot(results: list[dict], target: float, title: str) -> Figure:
-    fig = Figure(figsize=(7, 4), constrained_layout=True)
-    ax = fig.add_subplot()
-    for i, result in enumerate(results):
-        seconds, _, ratios = zip(*result["curve"], strict=True) if result["curve"] else ((), (), ())
-        ax.plot(seconds, ratios, marker="o", ms=3, color=f"C{i}", label=f"seed {result['seed']}")
-    ax.axhline(target, color="k", ls="--", lw=1, label=f"target {target}")
-    ax.axvline(600, color="grey", ls=":", lw=1, label="600 s goal")
-    ax.set_xlabel("wall-clock seconds (setup, training and evaluations)")
-    ax.set_ylabel("greedy ratio_to_oracle")
-    ax.set_ylim(bottom=0)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+def config_summary(results: list[dict], target: float, floor: float) -> dict:
+    reached = [r for r in results if r["frames"] is not None]
+    frames, seconds = [r["frames"] for r in reached], [r["seconds"] for r in reached]
+    return {
+        "seeds": len(results),
+        "reached": len(reached),
+        "median_frames": float(np.median(frames)) if reached else None,
+        "worst_frames": max(frames) if len(reached) == len(results) else None,
+        "median_seconds": float(np.median(seconds)) if reached else None,
+        "worst_seconds": max(seconds) if len(reached) == len(results) else None,
+        "lowest_after": min((r["min_after"] for r in reached), default=None),
+        "kept_floor": len(reached) == len(results) and all(r["min_after"] >= floor for r in reached),
+        "lowest_final": min((r["final_ratio"] for r in results if r["final_ratio"] is not None), default=None),
+        "all_final_reach_target": all(r["final_ratio"] is not None and r["final_ratio"] >= target for r in results),
+    }
+
+
+def plot(results: dict[str, list[dict]], target: float, floor: float) -> Figure:
+    fig = Figure(figsize=(5 * len(results), 3.8), constrained_layout=True)
+    axes = fig.subplots(1, len(results), squeeze=False)[0]
+    for ax, (config, runs) in zip(axes, results.items(), strict=True):
+        for i, result in enumerate(runs):
+            _, frames, ratios = zip(*result["curve"], strict=True)
+            ax.plot(np.array(frames) / 1e3, ratios, marker="o", ms=2.5, lw=1, color=f"C{i}",
+                    label=f"seed {result['seed']}")  # fmt: skip
+        ax.axhline(target, color="k", ls="--", lw=1, label=f"{target} x oracle")
+        ax.axhline(floor, color="grey", ls=":", lw=1, label=f"floor {floor}")
+        ax.set_xlabel("frames (thousands)")
+        ax.set_ylabel("greedy ratio_to_oracle (32 episodes)")
+        ax.set_ylim(0, 1.05)
+        ax.set_title(config)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
     return fig
+
+
+def print_table(results: dict[str, list[dict]], summaries: dict[str, dict]) -> None:
+    print("\n| config | seed | first >= target: frames | seconds | lowest after | final (256 held-out) | policy |")
+    print("|---|---|---|---|---|---|---|")
+    for config, runs in results.items():
+        for r in runs:
+            reached = r["frames"] is not None
+            cells = (f"{r['frames']:,}", f"{r['seconds']:.0f}", f"{r['min_after']:.3f}") if reached else ("-",) * 3
+            final = "-" if r["final_ratio"] is None else f"{r['final_ratio']:.3f}"
+            policy = f"{r['final_policy']} ({r['final_policy_frames']:,})" if r["final_policy"] else "-"
+            print(f"| {config} | {r['seed']} | {' | '.join(cells)} | {final} | {policy} |")
+    for config, s in summaries.items():
+        print(f"{config}: reached {s['reached']}/{s['seeds']}; median {s['median_frames']} frames, "
+              f"{s['median_seconds']} s; worst {s['worst_frames']} frames; lowest after {s['lowest_after']}; "
+              f"lowest final {s['lowest_final']}")  # fmt: skip
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="task2_static_q", help="experiment config of recipes/dqn.py")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--configs", nargs="+", default=CONFIGS, help="experiment configs of recipes/dqn.py")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--target", type=float, default=0.9, help="ratio_to_oracle to reach")
-    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
-    parser.add_argument("--interval", type=int, default=100_000, help="frames between evaluations")
-    parser.add_argument("--out", default=None, help="write <out>.json and <out>.png")
-    parser.add_argument("--from-runs", default=None, help="summarise finished runs <dir>/<config>/seed*/ instead")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides of the recipe config")
+    parser.add_argument("--floor", type=float, default=0.8, help="ratio every later evaluation should keep")
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads of each run")
+    parser.add_argument("--runs", default="runs/time_to_quality", help="run folders <runs>/<config>/seed<k>")
+    parser.add_argument("--out", default="results/time_to_quality", help="write <out>.json and <out>.png")
+    parser.add_argument("--from-runs", action="store_true", help="only summarise the runs already in --runs")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of every run")
     args = parser.parse_args()
-    results = []
-    if args.from_runs:
-        paths = sorted(Path(args.from_runs, args.config).glob("seed*/metrics.json"))
-        results = [summarise(json.loads(p.read_text()), args.target) for p in paths]
-        results = [r for r in results if r["seed"] in args.seeds]
-    else:
-        with tempfile.TemporaryDirectory() as tmp:
-            results = [run_seed(args, seed, Path(tmp) / f"seed{seed}") for seed in args.seeds]
-    for result in results:
-        print(f"\n{args.config} seed {result['seed']}: seconds, frames, ratio_to_oracle")
-        for seconds, frames, ratio in result["curve"]:
-            print(f"  {seconds:7.1f} {frames:>9,} {ratio:6.3f}")
-    print(f"\n| seed | reached {args.target} | seconds | frames | ratio (32 ep.) | final ratio (256 ep.) |")
-    print("|---|---|---|---|---|---|")
-    for r in results:
-        cells = (f"{r['seconds']:.0f}", f"{r['frames']:,}", f"{r['ratio']:.3f}") if r["reached"] else ("-",) * 3
-        confirmed = "-" if r["confirmed_ratio"] is None else f"{r['confirmed_ratio']:.3f}"
-        print(f"| {r['seed']} | {'yes' if r['reached'] else 'no'} | {' | '.join(cells)} | {confirmed} |")
-    times = [r["seconds"] for r in results if r["reached"]]
-    if times:
-        mean, worst = np.mean(times), max(times)
-        print(f"\nreached by {len(times)}/{len(results)} seeds; seconds mean {mean:.0f}, max {worst:.0f}")
-    if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        summary = {"config": args.config, "target": args.target, "threads": args.threads, "results": results}
-        out.with_suffix(".json").write_text(json.dumps(summary, indent=1))
-        figure = plot(results, args.target, f"{args.config}: time to ratio {args.target}")
-        figure.savefig(out.with_suffix(".png"), dpi=120)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    results: dict[str, list[dict]] = {config: [] for config in args.configs}
+    for config in args.configs:
+        for seed in args.seeds:
+            results[config].append(run(args, config, seed))
+            summaries = {c: config_summary(rs, args.target, args.floor) for c, rs in results.items() if rs}
+            record = {"target": args.target, "floor": args.floor, "threads": args.threads, "cpus": os.cpu_count(),
+                      "overrides": args.overrides, "summary": summaries, "results": results}  # fmt: skip
+            out.with_suffix(".json").write_text(json.dumps(record, indent=1))
+    print_table(results, summaries)
+    plot(results, args.target, args.floor).savefig(out.with_suffix(".png"), dpi=120)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """DQN on the paper's grid worlds and office: an LTL task, partial observability, a dual-LSTM Q-network.
 
 Usage (from the repository root):
-    python recipes/dqn.py --config-name quickstart                   # Task 2 with Spot's LDGBA, about a minute
-    python recipes/dqn.py --config-name task2_static_q_spot          # the same task at paper scale (3 M frames)
+    python recipes/dqn.py --config-name quickstart                   # Task 2 with Spot's LDGBA, about two minutes
+    python recipes/dqn.py --config-name task2_static_label           # the same task with the label history
     python recipes/dqn.py --config-name goal_lstm seed=1 logger.backend=csv
     python recipes/dqn.py --config-name task2_static_q preset=paper  # the authors' learning settings
     python recipes/dqn.py --config-name task2_static_q resume=true   # continue an interrupted run
@@ -10,9 +10,11 @@ Usage (from the repository root):
 
 Every hyper-parameter, its default and its range is in ``torchrl_ltl.training.DQNConfig`` (the schema of
 ``recipes/config/dqn.yaml``); each experiment (``recipes/config/<experiment>.yaml``) sets its world, task and
-memories on top. The run folder ``runs/<name>/seed<seed>`` receives ``checkpoint/``, ``best_policy/``,
-``metrics.json``, ``model.pt``, the reward curve and path figures and the logger's files (W&B offline run
-or CSV). SIGINT / SIGTERM stop the run with a checkpoint; ``resume=true`` continues it.
+memories on top, the grid-world ones over the learning settings of ``recipes/config/grid.yaml``. The run folder
+``runs/<name>/seed<seed>`` receives ``checkpoint/``, ``best_policy/``, ``metrics.json``, ``model.pt`` (the best
+evaluated policy, scored by the final evaluation on held-out episodes), the reward curve and path figures and
+the logger's files (W&B offline run or CSV). SIGINT / SIGTERM stop the run with a checkpoint; ``resume=true``
+continues it.
 
 The script reads top to bottom: config and run folder; world and task automaton; envs; oracle; Q-network and
 ε-greedy policy; replay buffer, learner, collector; the training loop; final evaluation and outputs.
@@ -62,7 +64,7 @@ def train(cfg: DictConfig) -> dict:
     max_steps = config.env.max_steps or setting.max_steps
     config.loss.gamma = config.loss.gamma or setting.gamma
     total_frames = run_length(config)  # collector.total_frames, or the paper's episodes x episode length
-    eval_steps = config.eval.steps or max_steps
+    eval_steps = config.eval.steps or setting.max_steps  # scored at the paper's length unless told otherwise
 
     # Envs: one for the collector (with the episode return for the training curve), one for evaluation.
     # Each keeps its own window / history state, so they are never shared.
@@ -97,9 +99,8 @@ def train(cfg: DictConfig) -> dict:
     collector = make_collector(train_env, TensorDictSequential(actor, egreedy), config.collector, device=config.device)
 
     # The training loop: logging, evaluations (the best policy kept), checkpoints, SIGINT/SIGTERM.
-    def evaluate_greedy(episodes: int) -> dict:
-        return evaluate(eval_env, actor, episodes=episodes, steps=eval_steps, seed=config.eval.seed,
-                        oracle=oracle_return)  # fmt: skip
+    def evaluate_greedy(episodes: int, seed: int) -> dict:
+        return evaluate(eval_env, actor, episodes=episodes, steps=eval_steps, seed=seed, oracle=oracle_return)
 
     trainer = Trainer(config, run, collector=collector, buffer=buffer, store=store, learners=[learner],
                       explorers=[egreedy], schedule=schedule, total_frames=total_frames, evaluate=evaluate_greedy,
@@ -108,16 +109,16 @@ def train(cfg: DictConfig) -> dict:
     if result.signal is not None:
         return {"signal": result.signal, "frames": result.progress["frames"]}
 
-    # Outputs: final evaluation, model, metrics, figures.
-    final = trainer.run_evaluation(config.eval.final_episodes) if config.eval.final_episodes else None
+    # Outputs: the final evaluation (held-out episodes of the best evaluated policy), model, metrics, figures.
+    final, final_last = trainer.final_evaluation()
     torch.save({"actor": actor.state_dict(), "config": run.record}, run.run_dir / "model.pt")
     score = paper_score(result.episode_returns, block=setting.curve_block)
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle_return": oracle_return,
         "paper_result": config.paper_result, **{k: result.progress[k] for k in ("frames", "episodes", "updates")},
         "train_seconds": result.train_seconds, "eval_seconds": result.progress["eval_seconds"],
-        "stopped_early": result.stopped_early, "final": final, "best": result.best, "resumes": result.resumes,
-        "evaluations": result.evaluations,
+        "stopped_early": result.stopped_early, "final": final, "final_last": final_last, "best": result.best,
+        "resumes": result.resumes, "evaluations": result.evaluations,
         "train_paper_score": score if math.isfinite(score) else None,
         "episode_returns": [round(r, 2) for r in result.episode_returns],
     }  # fmt: skip

@@ -106,9 +106,8 @@ def train(cfg: DictConfig) -> dict:
     collector = make_collector(train_env, explore, config.collector, device=config.device)
 
     # The training loop: logging, evaluations (the best pair of policies kept), checkpoints, SIGINT/SIGTERM.
-    def evaluate_greedy(episodes: int) -> dict:
-        return evaluate_agents(eval_env, greedy, episodes=episodes, steps=max_steps, seed=config.eval.seed,
-                               oracle=oracle)  # fmt: skip
+    def evaluate_greedy(episodes: int, seed: int) -> dict:
+        return evaluate_agents(eval_env, greedy, episodes=episodes, steps=max_steps, seed=seed, oracle=oracle)
 
     trainer = Trainer(config, run, collector=collector, buffer=buffer, store=store, learners=learners,
                       explorers=egreedy, schedule=schedule, total_frames=total_frames, evaluate=evaluate_greedy,
@@ -118,13 +117,14 @@ def train(cfg: DictConfig) -> dict:
     if result.signal is not None:
         return {"signal": result.signal, "frames": result.progress["frames"]}
 
-    # Outputs: final evaluation, models, metrics, figures.
-    final = trainer.run_evaluation(config.eval.final_episodes) if config.eval.final_episodes else None
+    # Outputs: the final evaluation (held-out episodes of the best evaluated policies), models, metrics, figures.
+    final, final_last = trainer.final_evaluation()
     torch.save({"actors": [actor.state_dict() for actor in actors], "config": run.record}, run.run_dir / "model.pt")
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle": oracle,
         **{k: result.progress[k] for k in ("frames", "episodes", "updates")}, "train_seconds": result.train_seconds,
-        "eval_seconds": result.progress["eval_seconds"], "final": final, "best": result.best, "resumes": result.resumes,
+        "eval_seconds": result.progress["eval_seconds"], "final": final, "final_last": final_last, "best": result.best,
+        "resumes": result.resumes,
         "evaluations": result.evaluations,
         "episode_rewards": [[round(r, 2) for r in rewards] for rewards in result.episode_returns],
     }  # fmt: skip

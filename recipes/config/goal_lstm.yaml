@@ -1,7 +1,7 @@
 # Go-to-goal, GF b on the go-to-goal map (start in a, reward 10 on every step in b), observation window
 # only, network LSTM(20) -> 16 -> 4. The paper compares LSTM, CNN and DNN here.
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 
@@ -15,9 +15,3 @@ env:
   history: null            # the window only
 network:
   kind: lstm
-collector:
-  total_frames: 500_000    # the paper's 1,000 episodes x 500 steps
-exploration:
-  annealing_fraction: 0.3   # anneal ε over the first 150,000 of the 500,000 frames
-eval:
-  interval_frames: 50_000

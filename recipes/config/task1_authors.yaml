@@ -3,7 +3,7 @@
 # q0), so the network outputs the 4 moves only. Reward on every accepting step (every step in a or b once
 # committed). The oracle chooses the jumps itself: an upper bound for random jumps.
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

@@ -2,7 +2,7 @@
 # accepting loop on a | b, plus the sink), so there are no ε-jumps to take. Same reward as the authors'
 # automaton once committed (every step in a or b), but no commitment is needed.
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

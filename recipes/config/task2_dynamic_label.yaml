@@ -1,6 +1,6 @@
 # Task 2 with dynamic events ('suppress', see task2_dynamic_q), label history.
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

@@ -2,7 +2,7 @@
 # numbers): a cell's own event occurs w.p. 0.9, none w.p. 0.1. Override env.dynamic=swap for the paper's
 # text (a <-> b swap w.p. 0.1; its optimum is about 1,070, not comparable with the paper's numbers).
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

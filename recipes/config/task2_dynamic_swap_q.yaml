@@ -3,7 +3,7 @@
 # the a area, so the optimum (about 1,070 per episode) is not comparable with the paper's dynamic numbers,
 # which the authors' code produced with 'suppress' (task2_dynamic_q).
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

@@ -2,7 +2,7 @@
 # the task: which of a / b is due follows from the last label seen). Same automaton and reward as
 # task2_static_q, so the two share one oracle (381.5).
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

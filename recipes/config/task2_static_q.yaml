@@ -3,7 +3,7 @@
 # translation is one state with two acceptance sets (frontier reward), whose progress the q history then
 # records through the visited sets (see task2_static_q_spot). Oracle: 381.5 per 600-step episode.
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null           # preset=paper: the authors' learning settings
 

@@ -4,7 +4,7 @@
 # visited_key, set by make_product_env), which says whether a or b is due. Compare with task2_static_q
 # (the authors' two-state automaton).
 defaults:
-  - dqn
+  - grid                   # the grid experiments' learning settings (grid.yaml)
   - _self_
   - preset: null
 

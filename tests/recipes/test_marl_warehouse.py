@@ -98,14 +98,15 @@ def test_resume_continues_both_agents(marl, make_cfg, tmp_path):
     frames, learners = _learners(tmp_path)
     assert frames == 256 and _adam_steps(learners) == [{4}, {4}] and len(learners) == 2
 
-    resumed = marl.train(make_cfg("checkpoint.interval_frames=128", "resume=true", "collector.total_frames=512"))
+    resumed = marl.train(make_cfg("checkpoint.interval_frames=128", "resume=true", "collector.total_frames=512",
+                                  "eval.final_policy=last"))  # fmt: skip
     frames, learners = _learners(tmp_path)
     assert resumed["frames"] == frames == 512
     assert _adam_steps(learners) == [{8}, {8}]  # both optimisers went on from 4 steps
     assert [e["frames"] for e in resumed["evaluations"]] == [128, 256, 384, 512]
     assert resumed["episode_rewards"][: len(first["episode_rewards"])] == first["episode_rewards"]
     actors = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actors"]
-    for actor, learner in zip(actors, learners, strict=True):  # the saved models are the trained networks
+    for actor, learner in zip(actors, learners, strict=True):  # the saved models are the last trained networks
         for key, value in actor.items():
             assert torch.equal(value, learner["loss"][f"value_network_params.{key}"]), key
 

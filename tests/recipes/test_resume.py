@@ -66,12 +66,12 @@ def test_resume_restores_networks_and_keeps_the_best_policy(recipe, make_cfg, tm
     run_dir = tmp_path / "run"
     first = recipe.train(make_cfg("task2_static_label"))
     # Nothing left to collect: the resumed run only restores, evaluates and saves the model.
-    again = recipe.train(make_cfg("task2_static_label", "resume=true"))
+    again = recipe.train(make_cfg("task2_static_label", "resume=true", "eval.final_policy=last"))
     assert again["frames"] == 256 and again["updates"] == 4 and again["best"] == first["best"]
     actor = torch.load(run_dir / "model.pt", weights_only=False)["actor"]
     loss = RunCheckpoint.read(_newest(run_dir), "learners")["learners"][0]["loss"]
     assert len(actor) > 10
-    for key, value in actor.items():  # model.pt is the checkpoint's trained online network
+    for key, value in actor.items():  # model.pt is the checkpoint's trained online network (final_policy=last)
         assert torch.equal(value, loss[f"value_network_params.{key}"]), key
     best = first["best"]
     assert best["ratio_to_oracle"] == max(e["ratio_to_oracle"] for e in first["evaluations"])

@@ -9,7 +9,9 @@ import torch
 
 from torchrl_ltl.automata import LDGBA
 from torchrl_ltl.envs import paper_gridworld
+from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import Oracle
+from torchrl_ltl.training import load_best_policy
 
 from .conftest import EXPERIMENTS
 
@@ -65,3 +67,35 @@ def test_evaluation_episodes_may_outlast_training_episodes(recipe, make_cfg):
     assert metrics["oracle_return"] == pytest.approx(oracle.expected(40)["return_mean"])
     # 8 envs x 32 steps: every env ends a 20-move training episode (ε-jumps aside), none a 40-move one.
     assert 8 <= metrics["episodes"] <= 16
+
+
+
+class _Weights(torch.nn.Module):
+    """Receives the state dict that ``load_best_policy`` loads."""
+
+    def load_state_dict(self, state, *args, **kwargs):
+        self.weights = dict(state)
+
+
+def test_final_report_is_the_best_policy_on_held_out_episodes(recipe, make_cfg, tmp_path):
+    # Three evaluations choose the best policy; the final one scores it on other episodes (eval.final_seed).
+    metrics = recipe.train(make_cfg("task2_static_label", "collector.total_frames=384", "eval.final_seed=7"))
+    final, last, best = metrics["final"], metrics["final_last"], metrics["best"]
+    assert len(metrics["evaluations"]) == 3
+    assert best["ratio_to_oracle"] == max(e["ratio_to_oracle"] for e in metrics["evaluations"])
+    assert final["policy_frames"] == best["frames"] and final["seed"] == 7 and final["episodes"] == 4
+    if best["frames"] == 384:  # the last weights are the best: one final evaluation
+        assert final["policy"] == "last" and last is None
+    else:
+        assert final["policy"] == "best" and (last["policy"], last["policy_frames"], last["seed"]) == ("last", 384, 7)
+    # model.pt holds the reported policy: the weights in best_policy/.
+    saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
+    weights = _Weights()
+    assert load_best_policy(tmp_path / "run", weights)["frames"] == best["frames"]
+    assert saved.keys() == weights.weights.keys()
+    assert all(torch.equal(saved[k], weights.weights[k]) for k in saved)
+
+
+def test_final_seed_must_differ_from_the_evaluation_seed(recipe, make_cfg):
+    with pytest.raises(ConfigError, match=r"eval\.final_seed=12345 equals eval\.seed"):
+        recipe.train(make_cfg("task2_static_label", "eval.final_seed=12345"))

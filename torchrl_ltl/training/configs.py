@@ -101,6 +101,7 @@ TargetUpdate = _choices("TargetUpdate", ["hard", "soft"])
 LoggerBackend = _choices("LoggerBackend", LOGGER_BACKENDS)
 WandbMode = _choices("WandbMode", WANDB_MODES)
 PolicySource = _choices("PolicySource", ["model", "best", "checkpoint", "oracle"])
+FinalPolicy = _choices("FinalPolicy", ["best", "last"])
 
 _SEED_MAX = 2**32 - 1  # NumPy's global generator takes 32-bit seeds (seed_everything seeds it)
 
@@ -312,13 +313,26 @@ class EvalConfig:
 
     interval_frames: int = knob(150_000, low=1)  # frames between evaluations
     episodes: int = knob(32, low=1)  # episodes per evaluation (the same ones each time: eval.seed)
-    # world moves per evaluation episode (may exceed the training episodes' env.max_steps); null: env.max_steps
+    # world moves per evaluation episode (may differ from the training episodes' env.max_steps); null: the world's
+    # paper episode length, the one the oracle's optimum and the paper's numbers are for
     steps: Optional[int] = knob(None, low=1)
     num_envs: int = knob(32, low=1)  # evaluation envs stepped together
     seed: int = knob(12345, low=0, high=_SEED_MAX)  # seed of every evaluation (env and ε-jump draws)
     final_episodes: int = knob(256, low=0)  # episodes of the final evaluation (the results number); 0: none
+    # seed of the final evaluation: held-out episodes, not the ones that chose the best policy
+    final_seed: int = knob(54321, low=0, high=_SEED_MAX)
+    # the policy the final evaluation scores and model.pt holds: best (the best evaluated, from best_policy/) | last
+    final_policy: FinalPolicy = FinalPolicy.best
     stop_ratio: Optional[float] = knob(None, low=0, open_low=True)  # stop at the first evaluation scoring this
     oracle: bool = True  # value iteration for the ratio to the fully observable optimum
+
+    def check(self, prefix: str) -> None:
+        if self.final_episodes and self.final_seed == self.seed:
+            raise ConfigError(
+                f"{prefix}.final_seed={self.final_seed} equals {prefix}.seed: the final evaluation would score the "
+                f"policy on the episodes that chose it; give it other episodes (e.g. {prefix}.final_seed="
+                f"{(self.seed + 1) % (_SEED_MAX + 1)})."
+            )
 
 
 @dataclass
@@ -478,6 +492,11 @@ class WarehouseConfig(ExperimentConfig):
         super().check(prefix)
         if self.loss.gamma is None:
             raise ConfigError("loss.gamma=null: the warehouse has no paper setting to take it from; give a number.")
+        if self.eval.steps is not None:
+            raise ConfigError(
+                f"eval.steps={self.eval.steps}: the warehouse evaluates episodes of env.max_steps={self.env.max_steps} "
+                "moves (the joint oracle's length); set env.max_steps instead."
+            )
         if self.outputs.path_steps is not None and self.outputs.path_steps > self.env.max_steps:
             raise ConfigError(
                 f"outputs.path_steps={self.outputs.path_steps} exceeds env.max_steps={self.env.max_steps}, where "

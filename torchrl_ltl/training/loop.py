@@ -19,7 +19,7 @@ from torchrl.modules import EGreedyModule
 from tqdm import tqdm
 
 from .builders import warn_if_short
-from .checkpoint import RunCheckpoint, save_best_policy
+from .checkpoint import RunCheckpoint, load_best_policy, save_best_policy
 from .configs import ExperimentConfig
 from .exploration import EpsilonSchedule
 from .learner import DQNLearner, LearnerGroup
@@ -63,7 +63,8 @@ class Trainer:
         explorers: the ε-greedy modules the schedule drives.
         schedule: ε as a function of frames and episodes.
         total_frames: the run's length.
-        evaluate: ``episodes -> metrics`` of the greedy policy (``return_mean`` and ``score_key`` among them).
+        evaluate: ``(episodes, seed) -> metrics`` of the greedy policy (``return_mean`` and ``score_key`` among
+            them).
         score_key: the evaluation metric that ranks policies (``ratio_to_oracle``); ``return_mean`` when absent.
         describe: the evaluation metrics printed in one line after each evaluation (see :func:`describe`).
         best_policy: the module whose weights are the policy (saved when an evaluation beats the best).
@@ -79,7 +80,7 @@ class Trainer:
     explorers: Sequence[EGreedyModule]
     schedule: EpsilonSchedule
     total_frames: int
-    evaluate: Callable[[int], dict[str, Any]]
+    evaluate: Callable[[int, int], dict[str, Any]]
     score_key: str
     describe: Sequence[str]
     best_policy: torch.nn.Module
@@ -137,13 +138,36 @@ class Trainer:
         self._logger_state.update(self.logger.state_dict())
         self.checkpoints.save(self.progress["frames"])
 
-    def run_evaluation(self, episodes: int) -> dict[str, Any]:
-        """Evaluate the greedy policy on ``episodes`` fixed-seed episodes; the result carries the progress."""
+    def run_evaluation(self, episodes: int, seed: int | None = None) -> dict[str, Any]:
+        """Evaluate the greedy policy on ``episodes`` episodes of ``seed`` (``eval.seed`` by default); the result
+        carries the progress."""
         before = time.perf_counter()
-        metrics = self.evaluate(episodes)
+        metrics = self.evaluate(episodes, self.config.eval.seed if seed is None else seed)
         self.progress["eval_seconds"] += time.perf_counter() - before
         return {"frames": self.progress["frames"], "episodes_trained": self.progress["episodes"],
                 "seconds": self.elapsed(), **metrics}  # fmt: skip
+
+    def final_evaluation(self) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+        """The results number: ``eval.final_episodes`` held-out episodes (``eval.final_seed``) of the reported policy.
+
+        With ``eval.final_policy=best`` the best evaluated weights (``best_policy/``) are loaded into the policy
+        module, so the run reports, and ``model.pt`` then holds, the policy the evaluations chose rather than
+        wherever training ended; the held-out episodes keep that choice from flattering it. Returns the
+        reported policy's evaluation and the last weights' on the same episodes (``None`` when they are the
+        same policy, or both ``None`` without a final evaluation); each names its ``policy`` and the frames
+        of its weights (``policy_frames``).
+        """
+        cfg = self.config.eval
+        if not cfg.final_episodes:
+            return None, None
+        last = self.run_evaluation(cfg.final_episodes, cfg.final_seed)
+        last |= {"policy": "last", "policy_frames": self.progress["frames"], "seed": cfg.final_seed}
+        best = self.history["best"]
+        if str(cfg.final_policy) == "last" or best is None or best["frames"] == self.progress["frames"]:
+            return last, None
+        load_best_policy(self.start.run_dir, self.best_policy)
+        final = self.run_evaluation(cfg.final_episodes, cfg.final_seed)
+        return final | {"policy": "best", "policy_frames": best["frames"], "seed": cfg.final_seed}, last
 
     def score(self, evaluation: Mapping[str, Any]) -> float:
         value = evaluation.get(self.score_key)

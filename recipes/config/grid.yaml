@@ -1,0 +1,31 @@
+# Base of the paper's grid-world experiments (go-to-goal, Task 1, Task 2): the learning settings that take the
+# greedy policy to 0.9 of the oracle within a few hundred thousand frames (benchmarks/time_to_quality.py).
+# Not run on its own. What each setting buys, against the schema's defaults:
+#   - 200-move training episodes: more starts, and the reward of a round reaches the start states sooner;
+#     evaluations keep the paper's length (eval.steps: null), so ratios are to the oracle of that length;
+#   - 5-step returns: the reward of a or b propagates five states per update instead of one;
+#   - soft target updates (tau 0.005) instead of a copy every 250 updates: with 1-step returns and the copies,
+#     the greedy policy fell from 0.9 to near 0 and back between evaluations;
+#   - batches of 512: the rare transitions into the trap are in every batch, so the trap rate keeps falling;
+#   - ε reaches 0.05 after 100,000 frames, whatever the run's length;
+#   - evaluations of 128 episodes: they choose the policy that is reported.
+defaults:
+  - dqn
+  - _self_
+
+env:
+  max_steps: 200           # world moves per training episode (the paper: 500 go-to-goal, 600 tasks)
+collector:
+  total_frames: 409_600    # 20 evaluations of 20,480 frames
+exploration:
+  annealing_frames: 100_000
+buffer:
+  batch_size: 512
+loss:
+  n_steps: 5
+  target_update: soft
+  tau: 0.005
+eval:
+  interval_frames: 20_480
+  episodes: 128            # of the paper's length, stepped together: the best policy is chosen on 128 episodes,
+  num_envs: 128            # not 32 (on 32 a few lucky trap-free episodes choose a weaker policy)
