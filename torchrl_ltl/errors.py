@@ -18,6 +18,7 @@ __all__ = [
     "ProbabilityError",
     "ShapeError",
     "ConfigError",
+    "NoParentEnvError",
 ]
 
 
@@ -63,3 +64,7 @@ class ShapeError(TorchRLLTLError):
 
 class ConfigError(TorchRLLTLError):
     """A configuration value (recipe, transform or module argument) outside its valid range."""
+
+
+class NoParentEnvError(ConfigError):
+    """A transform used outside a ``TransformedEnv`` where it needs its env's specs or data; says what to pass."""

@@ -7,6 +7,7 @@ from functools import partial
 import pytest
 import torch
 from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.data import Categorical, Composite, LazyTensorStorage, ReplayBuffer, TensorDictReplayBuffer, Unbounded
 from torchrl.envs import Compose, EnvBase, ParallelEnv, SerialEnv, TransformedEnv
@@ -14,7 +15,7 @@ from torchrl.envs.utils import check_env_specs, step_mdp
 
 from torchrl_ltl.automata import LDGBA
 from torchrl_ltl.envs import PLPOMDPEnv, paper_gridworld
-from torchrl_ltl.errors import ConfigError, TooManyPropositionsError, UnknownPropositionError
+from torchrl_ltl.errors import ConfigError, NoParentEnvError, TooManyPropositionsError, UnknownPropositionError
 from torchrl_ltl.transforms import LDGBAProduct
 
 ABS = ("a", "b")
@@ -64,6 +65,11 @@ class TestTransformSet:
         env = TransformedEnv(SerialEnv(2, partial(world_env, 2)), LDGBAProduct(eps_task(), aps=ABS))
         check_env_specs(env)
         assert env.action_spec.space.n == 6
+        # Without aps=, the names come from a worker built from the batched env's factory.
+        reordered = TransformedEnv(SerialEnv(2, partial(world_env, 2, aps=("b", "a"))), LDGBAProduct(eps_task()))
+        assert reordered.transform.__dict__["_t"] is None
+        reordered.reset()
+        assert reordered.transform.__dict__["_t"].labels.tolist() == [0, 2, 1, 3]
 
     def test_trans_parallel_env_check(self, eps_task, world_env):
         env = TransformedEnv(
@@ -121,18 +127,27 @@ class TestTransformSet:
 
     def test_transform_model(self, eps_task):
         product = LDGBAProduct(eps_task(), aps=ABS, num_actions=4)
-        model = nn.Sequential(product, nn.Identity())
-        with pytest.raises(NotImplementedError, match="LDGBAProduct cannot be called independently"):
-            model(TensorDict({"label": torch.zeros(3, dtype=torch.long)}, [3]))
+        model = nn.Sequential(
+            product, TensorDictModule(lambda m: m.float().sum(-1, keepdim=True), ["action_mask"], ["n"])
+        )
+        out = model(TensorDict({"label": torch.zeros(3, dtype=torch.long)}, [3]))
+        assert out["q"].tolist() == [0, 0, 0] and out["n"].squeeze(-1).tolist() == [6.0] * 3
 
     @pytest.mark.parametrize("rbclass", [ReplayBuffer, TensorDictReplayBuffer])
-    def test_transform_rb(self, rbclass, eps_task):
-        # Replay buffers store the product's outputs; recomputing them offline is not supported.
-        rb = rbclass(storage=LazyTensorStorage(10))
-        rb.extend(TensorDict({"label": torch.zeros(10, dtype=torch.long)}, [10]))
-        rb.append_transform(LDGBAProduct(eps_task(), aps=ABS, num_actions=4))
-        with pytest.raises(NotImplementedError, match="LDGBAProduct cannot be called independently"):
-            rb.sample(4)
+    def test_transform_rb(self, rbclass, product_env):
+        # Stored without the product's next outputs, a sample gets them back from q, the action and the label.
+        env = product_env(4)
+        data = env.rollout(12, lambda td: td.set("action", torch.randint(6, (4,))), break_when_any_done=False)
+        data = data.reshape(-1)
+        keys = [("next", k) for k in ("q", "action_mask", "accepting", "epsilon_step")]
+        rb = rbclass(storage=LazyTensorStorage(len(data)))
+        stored = data.exclude(*keys)
+        stored["next", "reward"] = torch.zeros_like(stored["next", "reward"])  # the world's reward is 0 here
+        rb.extend(stored)
+        rb.append_transform(LDGBAProduct(env.transform.ldgba, aps=ABS, num_actions=4))
+        sample, info = rb.sample(16, return_info=True)
+        for key in [*keys, ("next", "reward")]:
+            assert torch.equal(sample[key], data[key][info["index"]]), key
 
     def test_transform_inverse(self, eps_task):
         product = LDGBAProduct(eps_task(), aps=ABS, num_actions=4)
@@ -376,7 +391,11 @@ class TestBadInput:
             TransformedEnv(_NoHoldEnv(one_hot=True), LDGBAProduct(eps_task(), epsilon="random")).reset()
         with pytest.raises(ConfigError, match="has no 'lbl'"):
             TransformedEnv(world_env(), LDGBAProduct(eps_task(), label_key="lbl")).reset()
-        with pytest.raises(ConfigError, match="cannot read the proposition names from SerialEnv; pass aps="):
-            TransformedEnv(SerialEnv(2, partial(world_env, 2)), LDGBAProduct(eps_task())).reset()
-        with pytest.raises(ConfigError, match="not attached to an env"):
+        nameless = _NoHoldEnv()
+        del nameless.aps
+        with pytest.raises(
+            ConfigError, match="cannot read the proposition names of 'label' from _NoHoldEnv; put a Labeller"
+        ):
+            TransformedEnv(nameless, LDGBAProduct(eps_task(), epsilon="random")).reset()
+        with pytest.raises(NoParentEnvError, match="not attached to an env"):
             LDGBAProduct(eps_task())._reset(TensorDict(), TensorDict({"label": torch.zeros(1, dtype=torch.long)}, [1]))

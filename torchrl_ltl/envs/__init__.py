@@ -6,6 +6,7 @@ from __future__ import annotations
 from ._office_layout import OBSERVATION_SETTINGS, OFFICE_APS, OFFICE_LAYOUT, OfficeLayout
 from .gridworld import ACTIONS, DEFAULT_LEGEND, DYNAMIC_MODELS, MAX_TABLE_BYTES, MOVES, Cell, GridWorld, dynamic_events
 from .gym_adapter import GYM_IDS, PLPOMDPGymEnv, make_paper_gym_env, register_gym_envs
+from .hold import HoldWrapper, has_hold_input, steps_rows_apart
 from .office import (
     OFFICE_GYM_IDS,
     OFFICE_STARTS,
@@ -47,6 +48,7 @@ __all__ = [
     "GYM_IDS",
     "GridWorld",
     "HISTORY_KINDS",
+    "HoldWrapper",
     "MAX_TABLE_BYTES",
     "MOVES",
     "OBSERVATION_SETTINGS",
@@ -77,6 +79,7 @@ __all__ = [
     "WarehouseEnv",
     "box_step",
     "dynamic_events",
+    "has_hold_input",
     "make_office_gym_env",
     "make_paper_gym_env",
     "make_product_env",
@@ -87,5 +90,6 @@ __all__ = [
     "paper_setting",
     "register_gym_envs",
     "resolve_moves",
+    "steps_rows_apart",
     "warehouse_automaton",
 ]

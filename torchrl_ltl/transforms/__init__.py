@@ -1,5 +1,6 @@
 """The product with the task automaton and the agent's memories, as TorchRL transforms.
 
+``Labeller`` gives any env the labels of a PL-POMDP (label probabilities over named propositions);
 ``LDGBAProduct`` tracks the automaton state ``q`` and adds the ε-jump actions and the task reward;
 ``ObservationWindow`` keeps the last ``j + 1`` observations; ``AutomatonHistory`` / ``LabelHistory`` keep
 FIFOs of the last ``k`` distinct automaton states / received labels; ``PartnerMessage`` hands each agent its
@@ -10,6 +11,7 @@ by :func:`torchrl_ltl.envs.make_product_env` and :func:`torchrl_ltl.envs.make_wa
 from __future__ import annotations
 
 from .history import PAD_ID, AutomatonHistory, LabelHistory
+from .labeller import Labeller, sample_labels
 from .message import PartnerMessage
 from .product import EPSILON_MODES, LDGBAProduct
 from .window import PADDING_MODES, ObservationWindow
@@ -19,8 +21,10 @@ __all__ = [
     "EPSILON_MODES",
     "LDGBAProduct",
     "LabelHistory",
+    "Labeller",
     "ObservationWindow",
     "PADDING_MODES",
     "PAD_ID",
     "PartnerMessage",
+    "sample_labels",
 ]

@@ -9,11 +9,11 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Binary, Categorical, Composite, TensorSpec
 from torchrl.envs import EnvBase, Transform
-from torchrl.envs.batched_envs import BatchedEnvBase
 
 from ..automata import LDGBA, MAX_PROPOSITIONS, LabelProjection, ProductTables, product_tables
 from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
-from ..errors import ConfigError, TooManyPropositionsError
+from ..errors import ConfigError, NoParentEnvError, TooManyPropositionsError
+from ._aps import read_aps
 from ._checks import ROOT_HINT, keep_unreset, positive_int, require, spec_entry
 
 __all__ = ["EPSILON_MODES", "LDGBAProduct"]
@@ -263,24 +263,25 @@ class LDGBAProduct(Transform):
         self.__dict__["_t"] = _Tables(self.tables, num_actions, self.epsilon == "action", labels, device)
         self.__dict__["_num_actions"] = num_actions
 
-    def _world_aps(self, env: EnvBase) -> tuple[str, ...]:
+    def _world_aps(self, parent: EnvBase) -> tuple[str, ...]:
         if self._given_aps is not None:
             return self._given_aps
-        # Batched envs dispatch attribute reads to their workers (lists, lazily started): not read here.
-        aps = None if isinstance(env, BatchedEnvBase) else getattr(env, "aps", None)
-        if not (isinstance(aps, (tuple, list)) and all(isinstance(p, str) for p in aps)):
+        aps = read_aps(parent, self.label_key)
+        if aps is None:
             raise ConfigError(
-                f"LDGBAProduct: cannot read the proposition names from {type(env).__name__}; pass "
+                f"LDGBAProduct: cannot read the proposition names of {self.label_key!r} from "
+                f"{type(parent.base_env).__name__}; put a Labeller(fn, aps=[...]) before the product, or pass "
                 "aps=... (the env's proposition names in label-bit order, e.g. model.aps)."
             )
-        return tuple(aps)
+        return aps
 
     def _setup(self) -> None:
         parent = self.parent
         if parent is None:
             if self.__dict__["_t"] is None:
-                raise ConfigError(
-                    "LDGBAProduct: not attached to an env; attach it with TransformedEnv or pass aps= and num_actions=."
+                raise NoParentEnvError(
+                    "LDGBAProduct: not attached to an env, so it cannot read the moves and propositions; attach it "
+                    "with TransformedEnv(env, LDGBAProduct(...)) or pass aps=[...] and num_actions=A."
                 )
             return
         action_spec = spec_entry(parent.full_action_spec, self.action_key, "LDGBAProduct", "the world's moves")
@@ -306,9 +307,10 @@ class LDGBAProduct(Transform):
             raise ConfigError(
                 f"LDGBAProduct: epsilon='action' with {self.num_eps_actions} ε-jumps needs an env that accepts a "
                 f"{self.hold_key!r} input (hold the world while q jumps), as PLPOMDPEnv does; "
-                f"{type(parent.base_env).__name__} has none. Use epsilon='random' or an env with hold."
+                f"{type(parent.base_env).__name__} has none. Wrap it: TransformedEnv(HoldWrapper(env), ...) "
+                "(torchrl_ltl.envs.HoldWrapper), or use epsilon='random'."
             )
-        self._build(num_actions, self._world_aps(parent.base_env), parent.device or torch.device("cpu"))
+        self._build(num_actions, self._world_aps(parent), parent.device or torch.device("cpu"))
         self.__dict__["_built_for_env"] = True
 
     def _specs(self, shape: torch.Size, device) -> tuple[dict[NestedKey, TensorSpec], dict[NestedKey, TensorSpec]]:
@@ -420,10 +422,15 @@ class LDGBAProduct(Transform):
         self._write(next_tensordict, _rows(t.next, row))
         next_tensordict.set(self.accepting_key, flags[..., :1])
         next_tensordict.set(self.epsilon_step_key, jump)
-        next_tensordict.set(self.reward_key, next_tensordict.get(self.reward_key) + _rows(t.reward, row))
+        reward = _rows(t.reward, row)
+        previous = next_tensordict.get(self.reward_key, None)
+        next_tensordict.set(self.reward_key, reward if previous is None else previous + reward)
         if self._terminates:
             sink = flags[..., 1:]
-            terminated = next_tensordict.get("terminated")
+            terminated = next_tensordict.get("terminated", None)
+            if terminated is None:  # offline, on a transition stored without done flags
+                terminated = torch.zeros_like(sink)
+                next_tensordict.set("done", terminated)
             if sink.dim() > terminated.dim():  # per-agent automata, one shared done: any agent's sink ends it
                 sink = sink.flatten(terminated.dim() - 1).any(-1, keepdim=True)
             next_tensordict.set("terminated", terminated | sink)
@@ -442,10 +449,21 @@ class LDGBAProduct(Transform):
         return torch.where(jump, t.jumps.take(z * t.num_eps + e), z)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        raise NotImplementedError(
-            "LDGBAProduct cannot be called independently: it holds the base env on ε-steps and adds to the "
-            "env's reward, so it only runs inside a TransformedEnv (replay buffers already store its outputs)."
-        )
+        """Offline: the automaton's part of a stored transition, or of a first step when there is no ``"next"``.
+
+        Without ``"next"``, writes the reset outputs (``q0`` from the root label). With it, reads the root
+        ``q`` (computed from the root label when missing), the action and ``("next", label_key)`` and writes
+        the step outputs into ``"next"``, adding the automaton reward to ``("next", reward_key)`` (taken as 0
+        when missing). Needs an env or ``aps=`` and ``num_actions=``.
+        """
+        if self.__dict__["_t"] is None:
+            self._setup()
+        next_tensordict = tensordict.get("next", None)
+        if next_tensordict is None or self.q_key not in tensordict.keys(True, True):
+            self._reset(tensordict.empty(), tensordict)
+        if next_tensordict is not None:
+            tensordict.set("next", self._step(tensordict, next_tensordict))
+        return tensordict
 
     def __repr__(self) -> str:
         return (
