@@ -218,7 +218,7 @@ class TestBadInput:
             check_env_specs(env)
 
     def test_offline_without_next(self):
-        with pytest.raises(KeyError, match="LabelHistory: offline use needs a transition"):
+        with pytest.raises(ConfigError, match="LabelHistory: offline use needs a transition"):
             LabelHistory(3)(TensorDict({"label_history": torch.zeros(2, 3, dtype=torch.long)}, [2]))
 
 

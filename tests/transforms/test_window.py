@@ -188,5 +188,5 @@ class TestBadInput:
             env.step(td)
         with pytest.raises(ConfigError, match="LDGBAProduct: .*no 'q'"):
             env.step(td.exclude("q"))
-        with pytest.raises(KeyError, match="has no 'next' entry"):
+        with pytest.raises(ConfigError, match="has 'observation_window' but no 'next' entry"):
             ObservationWindow(3)(TensorDict({"observation_window": torch.zeros(2, 3, 4)}, [2]))

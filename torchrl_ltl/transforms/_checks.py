@@ -7,13 +7,22 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Categorical, Composite, TensorSpec
 
-from ..errors import ConfigError
+from ..errors import ConfigError, NoParentEnvError
 from ..modules._checks import positive_int
 
 #: Why a root entry can be missing at step time.
 ROOT_HINT = "the root state written by reset(); step from the tensordict reset() or step_mdp() returned"
 
-__all__ = ["ROOT_HINT", "group_of", "keep_unreset", "positive_int", "require", "spec_entry", "vocab_size"]
+__all__ = [
+    "ROOT_HINT",
+    "group_of",
+    "keep_unreset",
+    "parent_env",
+    "positive_int",
+    "require",
+    "spec_entry",
+    "vocab_size",
+]
 
 
 def group_of(key: NestedKey) -> tuple[str, ...]:
@@ -65,3 +74,14 @@ def require(tensordict: TensorDictBase, key: NestedKey, owner: str, hint: str) -
         present = sorted(str(k) for k in tensordict.keys(True, True))
         raise ConfigError(f"{owner}: the env's data has no {key!r} ({hint}); keys present: {present}.")
     return value
+
+
+def parent_env(transform, why: str):
+    """``transform.parent``, or a :class:`NoParentEnvError` saying what it needed the env for."""
+    parent = transform.parent
+    if parent is None:
+        raise NoParentEnvError(
+            f"{type(transform).__name__}: not attached to an env, which it needs {why}; put it in a "
+            "TransformedEnv(env, ...) (or a Compose inside one)."
+        )
+    return parent

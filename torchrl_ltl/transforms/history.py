@@ -9,7 +9,7 @@ from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.envs import Transform
 
 from ..errors import ConfigError
-from ._checks import ROOT_HINT, keep_unreset, positive_int, require, spec_entry, vocab_size
+from ._checks import ROOT_HINT, keep_unreset, parent_env, positive_int, require, spec_entry, vocab_size
 
 __all__ = ["PAD_ID", "AutomatonHistory", "LabelHistory"]
 
@@ -59,7 +59,9 @@ class _ChangeHistory(Transform):
 
     def transform_input_spec(self, input_spec: Composite) -> Composite:
         input_spec = input_spec.clone()
-        self._add_spec(input_spec["full_state_spec"], self.parent.full_observation_spec)
+        self._add_spec(
+            input_spec["full_state_spec"], parent_env(self, "to read the spec of its input").full_observation_spec
+        )
         return input_spec
 
     # ------------------------------------------------------------------ data
@@ -84,13 +86,21 @@ class _ChangeHistory(Transform):
         return next_tensordict
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Offline: the history of a transition (``("next", out_key)``), or a first one without ``"next"``.
+
+        A root without ``out_key`` starts the history as a reset does (``[-1, ..., -1, value]``).
+        """
         next_tensordict = tensordict.get("next", None)
-        if next_tensordict is None:
-            raise KeyError(
+        if self.out_key not in tensordict.keys(True, True):
+            self._reset(tensordict.empty(), tensordict)
+        elif next_tensordict is None:
+            raise ConfigError(
                 f"{type(self).__name__}: offline use needs a transition (root {self.out_key!r} and "
-                f"('next', {self.in_key!r})); the tensordict has no 'next' entry."
+                f"('next', {self.in_key!r})) or a first step (no root {self.out_key!r}); the tensordict has "
+                f"{self.out_key!r} but no 'next' entry."
             )
-        tensordict.set("next", self._step(tensordict, next_tensordict))
+        if next_tensordict is not None:
+            tensordict.set("next", self._step(tensordict, next_tensordict))
         return tensordict
 
     def __repr__(self) -> str:
@@ -122,12 +132,14 @@ class AutomatonHistory(_ChangeHistory):
         in_key: the automaton state, with a ``Categorical(Q)`` spec (written by :class:`LDGBAProduct`).
         out_key: the history.
         visited_key: the frontier's visited sets (``"visited"`` from :class:`LDGBAProduct`), or None.
+        num_visited: ``V``, the number of values of ``visited_key`` (``2**num_sets``); read from the env's
+            spec when attached, needed offline with ``visited_key``.
 
     Examples:
         >>> import torch
         >>> from tensordict import TensorDict
         >>> history = AutomatonHistory(3)
-        >>> td = history._reset(TensorDict(), TensorDict({"q": torch.tensor([0])}, [1]))
+        >>> td = history(TensorDict({"q": torch.tensor([0])}, [1]))   # offline, a first step: [-1, -1, 0]
         >>> for q in [0, 2, 2, 1, 3]:
         ...     td["next"] = TensorDict({"q": torch.tensor([q])}, [1])
         ...     td = history(td)["next"]
@@ -144,10 +156,18 @@ class AutomatonHistory(_ChangeHistory):
         out_key: NestedKey = "q_history",
         *,
         visited_key: NestedKey | None = None,
+        num_visited: int | None = None,
     ) -> None:
         super().__init__(size, in_key, out_key)
+        if num_visited is not None:
+            if visited_key is None:
+                raise ConfigError(
+                    f"AutomatonHistory: num_visited={num_visited!r} without visited_key; pass visited_key='visited' "
+                    "or drop num_visited."
+                )
+            positive_int("num_visited", num_visited, "AutomatonHistory")
         self.visited_key = visited_key
-        self._num_visited: int | None = None  # read from the spec of visited_key
+        self._num_visited: int | None = num_visited  # else read from the spec of visited_key
         if visited_key is not None:
             self.in_keys = [in_key, visited_key]
 
@@ -165,13 +185,16 @@ class AutomatonHistory(_ChangeHistory):
             return q
         visited = require(tensordict, self.visited_key, type(self).__name__, self._frontier_hint)
         if self._num_visited is None:  # TorchRL may reset before it has asked for the specs
-            self._vocab(self.parent.full_observation_spec)
+            parent = parent_env(self, "to read the number of visited sets; offline, pass num_visited=V")
+            self._vocab(parent.full_observation_spec)
         return q * self._num_visited + visited
 
     _frontier_hint = "the visited acceptance sets: LDGBAProduct writes them with reward_mode='frontier'"
 
     def __repr__(self) -> str:
-        extra = "" if self.visited_key is None else f", visited_key={self.visited_key!r}"
+        extra = (
+            "" if self.visited_key is None else f", visited_key={self.visited_key!r}, num_visited={self._num_visited}"
+        )
         return super().__repr__()[:-1] + extra + ")"
 
 
@@ -194,7 +217,7 @@ class LabelHistory(_ChangeHistory):
         >>> import torch
         >>> from tensordict import TensorDict
         >>> history = LabelHistory(3)
-        >>> td = history._reset(TensorDict(), TensorDict({"label": torch.tensor([0])}, [1]))
+        >>> td = history(TensorDict({"label": torch.tensor([0])}, [1]))
         >>> for label in [1, 1, 0, 1, 2, 0, 0, 3]:
         ...     td["next"] = TensorDict({"label": torch.tensor([label])}, [1])
         ...     td = history(td)["next"]

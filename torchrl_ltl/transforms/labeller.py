@@ -12,7 +12,7 @@ from torchrl.envs import Transform
 
 from ..automata import MAX_PROPOSITIONS
 from ..errors import ConfigError, ProbabilityError, ShapeError, TooManyPropositionsError
-from ._checks import group_of, keep_unreset, require, spec_entry
+from ._checks import group_of, keep_unreset, parent_env, require, spec_entry
 
 __all__ = ["Labeller", "sample_labels"]
 
@@ -174,9 +174,7 @@ class Labeller(Transform):
 
     def transform_input_spec(self, input_spec: Composite) -> Composite:
         # The label is state: a held row keeps it, and batched envs send it back to their workers.
-        parent = self.parent
-        if parent is None:
-            return input_spec
+        parent = parent_env(self, "to read the specs of its inputs")
         input_spec = input_spec.clone()
         source = parent.full_observation_spec.clone()
         source.update(input_spec["full_state_spec"])

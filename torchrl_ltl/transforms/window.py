@@ -9,7 +9,7 @@ from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.envs import Transform
 
 from ..errors import ConfigError
-from ._checks import ROOT_HINT, group_of, keep_unreset, positive_int, require, spec_entry
+from ._checks import ROOT_HINT, group_of, keep_unreset, parent_env, positive_int, require, spec_entry
 
 __all__ = ["PADDING_MODES", "ObservationWindow"]
 
@@ -37,7 +37,7 @@ class ObservationWindow(Transform):
 
     Offline, calling the transform on a tensordict that holds the root window and ``("next", in_key)``
     (e.g. a replay-buffer sample stored without ``("next", out_key)``, to save memory) recomputes
-    ``("next", out_key)``.
+    ``("next", out_key)``; on one without a root window it starts one, as a reset does.
 
     Args:
         size: window length ``j + 1`` (at least 1).
@@ -129,7 +129,8 @@ class ObservationWindow(Transform):
     def transform_input_spec(self, input_spec: Composite) -> Composite:
         # The window is state: batched envs send it back to their workers, resets keep unreset rows.
         input_spec = input_spec.clone()
-        self._add_spec(input_spec["full_state_spec"], self.parent.full_observation_spec)
+        parent = parent_env(self, "to read the spec of its input")
+        self._add_spec(input_spec["full_state_spec"], parent.full_observation_spec)
         return input_spec
 
     # ------------------------------------------------------------------ data
@@ -162,13 +163,21 @@ class ObservationWindow(Transform):
         return tensordict.get(self._group).batch_dims if self._group else tensordict.batch_dims
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Offline: the window of a transition (``("next", out_key)``), or a first one without ``"next"``.
+
+        A root without ``out_key`` starts the window as a reset does.
+        """
         next_tensordict = tensordict.get("next", None)
-        if next_tensordict is None:
-            raise KeyError(
+        if self.out_key not in tensordict.keys(True, True):
+            self._reset(tensordict.empty(), tensordict)
+        elif next_tensordict is None:
+            raise ConfigError(
                 f"ObservationWindow: offline use needs a transition (root {self.out_key!r} and "
-                f"('next', {self.in_key!r})); the tensordict has no 'next' entry."
+                f"('next', {self.in_key!r})) or a first step (no root {self.out_key!r}); the tensordict has "
+                f"{self.out_key!r} but no 'next' entry."
             )
-        tensordict.set("next", self._step(tensordict, next_tensordict))
+        if next_tensordict is not None:
+            tensordict.set("next", self._step(tensordict, next_tensordict))
         return tensordict
 
     def __repr__(self) -> str:
