@@ -288,7 +288,8 @@ class LDGBAProduct(Transform):
         if not isinstance(action_spec, Categorical):
             raise ConfigError(
                 f"LDGBAProduct: the env's {self.action_key!r} must have a Categorical spec (integer moves), "
-                f"got {type(action_spec).__name__}."
+                f"got {type(action_spec).__name__}; for gymnasium envs pass categorical_action_encoding=True to "
+                "GymEnv / GymWrapper."
             )
         num_actions = int(action_spec.space.n)
         if self._given_num_actions is not None and self._given_num_actions != num_actions:
