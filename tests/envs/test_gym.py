@@ -85,8 +85,8 @@ def test_max_steps_render_and_errors():
         env.step(1)
     with pytest.raises(ConfigError, match="reset options"):
         env.reset(options={"state": 1})
-    with pytest.raises(ConfigError, match="render_mode 'human'"):
-        PLPOMDPGymEnv(model, render_mode="human")
+    with pytest.raises(ConfigError, match="render_mode 'video' is not one of"):
+        PLPOMDPGymEnv(model, render_mode="video")
     with pytest.raises(ConfigError, match="max_steps must be a positive int"):
         PLPOMDPGymEnv(model, max_steps=0)
     with pytest.raises(ConfigError, match="model must be a PLPOMDP"):

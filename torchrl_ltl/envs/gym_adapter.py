@@ -11,6 +11,7 @@ import torch
 from gymnasium import spaces
 
 from ..errors import ConfigError
+from ._gym_render import state_image
 from ._sampling import WorldSampler
 from .paper import PAPER_GRIDWORLDS, paper_gridworld
 from .plpomdp import PLPOMDP
@@ -40,8 +41,11 @@ class PLPOMDPGymEnv(gymnasium.Env):
     Args:
         model: the world.
         max_steps: truncate after this many steps; ``None`` for never.
-        render_mode: ``None`` or ``"ansi"`` (the grid map with the agent as ``@`` for grid worlds, the
-            state name otherwise).
+        render_mode: as gymnasium expects: ``None``; ``"ansi"`` (``render()`` returns the grid map with the
+            agent as ``@`` for grid worlds, the state name otherwise); ``"rgb_array"`` (``render()``
+            returns a ``uint8 [H, W, 3]`` picture: each state a square in the colour of its likeliest label,
+            walls dark grey, the agent a dark dot; what ``RecordVideo`` and Stable-Baselines3's
+            ``make_vec_env`` ask for); ``"human"`` (the ``"ansi"`` text printed at every reset and step).
 
     Examples:
         >>> import gymnasium
@@ -54,7 +58,7 @@ class PLPOMDPGymEnv(gymnasium.Env):
         (0.0, False, False)
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata = {"render_modes": ["human", "ansi", "rgb_array"], "render_fps": 4}
 
     def __init__(self, model: PLPOMDP, max_steps: int | None = None, render_mode: str | None = None) -> None:
         if not isinstance(model, PLPOMDP):
@@ -62,7 +66,10 @@ class PLPOMDPGymEnv(gymnasium.Env):
         if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1):
             raise ConfigError(f"max_steps must be a positive int or None, got {max_steps!r}.")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']} or None.")
+            raise ConfigError(
+                f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']} or None; pass e.g. "
+                "render_mode='rgb_array' to gymnasium.make."
+            )
         self.model = model
         self.max_steps = max_steps
         self.render_mode = render_mode
@@ -100,6 +107,8 @@ class PLPOMDPGymEnv(gymnasium.Env):
             raise ConfigError(f"reset options {sorted(options)} are not supported; this env takes none.")
         self._state, self._observation, self._label = self._sampler.reset(self._uniform())
         self._steps = 0
+        if self.render_mode == "human":
+            self.render()
         return self._emit()
 
     def step(self, action: Any):
@@ -115,17 +124,26 @@ class PLPOMDPGymEnv(gymnasium.Env):
         self._steps += 1
         truncated = self.max_steps is not None and self._steps >= self.max_steps
         observation, info = self._emit()
+        if self.render_mode == "human":
+            self.render()
         return observation, 0.0 if reward is None else float(reward), False, truncated, info
 
-    def render(self) -> str | None:
+    def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:
-            gymnasium.logger.warn("render() called without render_mode; pass render_mode='ansi' to make().")
+            gymnasium.logger.warn("render() called without render_mode; pass render_mode='ansi' or 'rgb_array'.")
             return None
         state = None if self._state is None else int(self._state)
+        if self.render_mode == "rgb_array":
+            return state_image(self.model, state)
         grid = self.model.metadata.get("grid")
         if grid is not None:
-            return grid.render(state)
-        return "(not reset)" if state is None else f"state {state} {self.model.state_names[state]}"
+            text = grid.render(state)
+        else:
+            text = "(not reset)" if state is None else f"state {state} {self.model.state_names[state]}"
+        if self.render_mode == "human":
+            print(text, end="\n\n")
+            return None
+        return text
 
 
 def make_paper_gym_env(

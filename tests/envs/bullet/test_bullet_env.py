@@ -200,7 +200,7 @@ def test_torchrl_hold_freezes_the_world():
 
     env = as_torchrl_env(OfficeBulletEnv(success=1.0, max_steps=1))
     td = env.reset(seed=0)
-    gym_env = env._env
+    gym_env = env.env._env
     pose = gym_env.robot.pose()
     td["action"] = torch.tensor(DIRECTIONS.index("right"))
     td["hold"] = torch.tensor(True)

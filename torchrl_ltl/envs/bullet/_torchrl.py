@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
-from torchrl.data import Categorical, Unbounded
+from torchrl.data import Unbounded
 from torchrl.envs import GymWrapper, TransformedEnv
 from torchrl.envs.libs.gym import default_info_dict_reader
 
+from ..hold import HoldWrapper
 from ._env import OfficeBulletEnv
 
 __all__ = ["as_torchrl_env", "bullet_product_env"]
@@ -15,33 +15,14 @@ __all__ = ["as_torchrl_env", "bullet_product_env"]
 _INFO_KEYS = ("label", "state")
 
 
-class _HoldingGymWrapper(GymWrapper):
-    """``GymWrapper`` that honours the ``"hold"`` input of ``PLPOMDPEnv``: a held step leaves the world as it is."""
-
-    def __init__(self, env: OfficeBulletEnv, **kwargs) -> None:  # kwargs: set by GymWrapper's metaclass
-        super().__init__(env, categorical_action_encoding=True, **kwargs)
-        spec = {key: Unbounded(shape=(), dtype=torch.int64) for key in _INFO_KEYS}
-        self.set_info_dict_reader(default_info_dict_reader(list(spec), spec=spec))
-        self.state_spec["hold"] = Categorical(2, shape=self.batch_size, dtype=torch.bool)
-
-    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        out = super()._reset(tensordict, **kwargs)
-        out.set("hold", torch.zeros(self.batch_size, dtype=torch.bool))
-        return out
-
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        hold = tensordict.get("hold", None)
-        if hold is None or not bool(hold):
-            return super()._step(tensordict)
-        # The product's epsilon-jump: no simulation, no action read, same observation, label and state.
-        out = tensordict.select(*self.observation_spec.keys(True, True)).clone()
-        out.set(self.reward_key, self.reward_spec.zero())
-        for key in ("done", "terminated", "truncated"):
-            out.set(key, tensordict.get(key, self.full_done_spec[key].zero()).clone())
-        return out
+def _gym_wrapper(env: OfficeBulletEnv) -> GymWrapper:
+    wrapped = GymWrapper(env, categorical_action_encoding=True)
+    spec = {key: Unbounded(shape=(), dtype=torch.int64) for key in _INFO_KEYS}
+    wrapped.set_info_dict_reader(default_info_dict_reader(list(spec), spec=spec))
+    return wrapped
 
 
-def as_torchrl_env(env: OfficeBulletEnv) -> GymWrapper:
+def as_torchrl_env(env: OfficeBulletEnv) -> HoldWrapper:
     """Wrap the gymnasium env for TorchRL with the tabular ``PLPOMDPEnv``'s keys.
 
     Gives integer ``"action"`` (``Categorical(4)``), ``"observation"``, ``"observation_index"``, and, from
@@ -59,7 +40,7 @@ def as_torchrl_env(env: OfficeBulletEnv) -> GymWrapper:
     """
     if not isinstance(env, OfficeBulletEnv):
         raise TypeError(f"as_torchrl_env wraps an OfficeBulletEnv, got {type(env).__name__}")
-    return _HoldingGymWrapper(env)
+    return HoldWrapper(_gym_wrapper(env))
 
 
 def bullet_product_env(
