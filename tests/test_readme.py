@@ -33,3 +33,8 @@ def test_every_config_and_file_named_exists():
         assert (ROOT / "recipes" / "config" / f"{name}.yaml").is_file(), name
     for path in re.findall(r"\]\(((?:results|examples)/[^)]+)\)", README):
         assert (ROOT / path).is_file(), path
+
+
+def test_the_bring_your_own_env_block_runs():
+    (block,) = [block for block in _blocks("python") if "HoldWrapper" in block]
+    exec(compile(block, "README.md", "exec"), {})
