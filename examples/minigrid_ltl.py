@@ -11,10 +11,11 @@ Run from the repository root (needs the ``minigrid`` extra: ``pip install -e ".[
    product hold a row still.
 3. ``Labeller`` is the PL-POMDP's labelling function: ``red`` / ``blue`` from the tile under the agent, each
    detected with probability 0.9 when the agent stands on it (dynamic label noise), ``lava`` always (static).
-4. The task, ``F red & F blue & G !lava``: visit both tiles, in any order, never touch lava. ``LDGBAProduct``
-   runs its automaton; the observation window and the automaton-state history are the agent's memories.
-5. The paper's dual-LSTM DQN learns it; a task episode succeeds when the automaton accepts (both tiles seen)
-   before the 40-step limit without lava. Success rates of the trained policy and of the untrained network.
+4. The task, ``GF red & GF blue & G !lava``: patrol the two tiles, never touch lava. Spot keeps it as one
+   automaton state with two acceptance sets; ``LDGBAProduct``'s frontier reward pays each tile once per round,
+   and the agent's memories are the observation window and the history of (state, tiles seen this round).
+5. The paper's dual-LSTM DQN learns it. An episode succeeds when it completes a round (both tiles seen) within
+   MiniGrid's 40 steps without lava; success rates of the trained policy and of the untrained network.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from torchrl_ltl.modules import make_egreedy_module, make_q_actor
 from torchrl_ltl.training import DQNLearner, LossConfig, OptimConfig, ReplayConfig, make_replay_buffer
 from torchrl_ltl.transforms import AutomatonHistory, Labeller, LDGBAProduct, ObservationWindow
 
-TASK = "F red & F blue & G !lava"
+TASK = "GF red & GF blue & G !lava"
 APS = ("red", "blue", "lava")
 STEPS = 40  # MiniGrid's episode length
 DETECTION = 0.9  # probability that a tile is detected when the agent stands on it
@@ -103,13 +104,15 @@ def make_world() -> GymWrapper:
 
 def make_env(num_envs: int, task: LDGBA, seed: int) -> TransformedEnv:
     """Your env, labelled, times the task automaton, with the agent's memories: the whole bring-your-own stack."""
+    product = LDGBAProduct(task)
     env = TransformedEnv(
         HoldWrapper(SerialEnv(num_envs, make_world)),
         Compose(
             Labeller(tile_labels, aps=APS, in_keys=["tile"]),
-            LDGBAProduct(task),
+            product,
             ObservationWindow(3),
-            AutomatonHistory(3),
+            # With several acceptance sets, which tiles this round has seen is part of the automaton state.
+            AutomatonHistory(3, visited_key="visited" if product.tables.num_visited > 1 else None),
         ),
     )
     env.set_seed(seed)
@@ -117,8 +120,9 @@ def make_env(num_envs: int, task: LDGBA, seed: int) -> TransformedEnv:
 
 
 def success_rate(env: TransformedEnv, policy, episodes: int, seed: int) -> float:
-    """Share of episodes whose automaton accepts before the first done, greedy actions, fixed seeds."""
+    """Share of episodes that complete a round (the frontier pays every acceptance set) before their first done."""
     product = env.transform[1]
+    needed = product.ldgba.num_sets * product.reward
     successes = []
     with torch.random.fork_rng(devices=[]), set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         torch.manual_seed(seed)
@@ -126,14 +130,16 @@ def success_rate(env: TransformedEnv, policy, episodes: int, seed: int) -> float
         while len(successes) * env.batch_size[0] < episodes:
             td = env.reset()
             active = torch.ones(env.batch_size, dtype=torch.bool)
-            accepted = torch.zeros(env.batch_size, dtype=torch.bool)
+            paid = torch.zeros(env.batch_size)
+            trapped = torch.zeros(env.batch_size, dtype=torch.bool)
             while active.any():
                 td = env.step(policy(td))
                 nxt = td["next"]
-                accepted |= active & nxt["accepting"].squeeze(-1) & (nxt["q"] != product.ldgba.sink)
+                paid += nxt["reward"].squeeze(-1) * active  # MiniGrid pays nothing here: the task reward only
+                trapped |= active & (nxt["q"] == product.ldgba.sink)
                 active &= ~nxt["done"].squeeze(-1)
                 td = step_mdp(td)
-            successes.append(accepted)
+            successes.append((paid >= needed) & ~trapped)
     return float(torch.cat(successes)[:episodes].double().mean())
 
 

@@ -20,6 +20,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl_ltl.automata import LDGBA
 from torchrl_ltl.envs import (
     GridWorld,
+    HoldWrapper,
     PLPOMDPEnv,
     WarehouseEnv,
     make_product_env,
@@ -30,12 +31,17 @@ from torchrl_ltl.errors import (
     ConfigError,
     LTLSyntaxError,
     MalformedMapError,
+    NoParentEnvError,
+    ProbabilityError,
+    ShapeError,
+    TooManyPropositionsError,
     TorchRLLTLError,
     TranslationBudgetError,
     UnknownPropositionError,
 )
 from torchrl_ltl.evaluation import JointOracle, Oracle, evaluate, evaluate_agents
 from torchrl_ltl.training import DQNConfig, RunCheckpoint, WarehouseConfig, load_config
+from torchrl_ltl.transforms import AutomatonHistory, Labeller, LDGBAProduct, ObservationWindow
 
 TASK2 = "GF(a & F b) & G !c"
 
@@ -83,6 +89,42 @@ def _damaged_checkpoint(how: str, component: str) -> None:
 
 
 #: (case, the call with the bad input, the project exception, a regular expression its message must match)
+def _left(observation: torch.Tensor) -> torch.Tensor:
+    return torch.stack([observation[..., 0] < 0, observation[..., 2] > 0], -1)
+
+
+def _label(fn, in_keys=None) -> None:
+    from torchrl.envs import GymEnv, TransformedEnv
+
+    TransformedEnv(GymEnv("CartPole-v1"), Labeller(fn, aps=["a", "b"], in_keys=in_keys)).reset()
+
+
+def _vectorised():
+    from torchrl.envs import GymEnv
+
+    return GymEnv("CartPole-v1", num_envs=3)  # a gymnasium vector env: all rows step at once
+
+
+def _gf_a() -> LDGBA:
+    return LDGBA.from_ltl("FG a | GF b", aps=["a", "b"])
+
+
+def _labels() -> TensorDict:
+    return TensorDict({"label": torch.zeros(2, dtype=torch.long)}, [2])
+
+
+def _no_hold_product() -> None:
+    from torchrl.envs import Compose, GymEnv, TransformedEnv
+
+    env = GymEnv("CartPole-v1", categorical_action_encoding=True)
+    TransformedEnv(env, Compose(Labeller(_left, aps=["a", "b"]), LDGBAProduct(_gf_a()))).reset()
+
+
+def _visited_offline() -> None:
+    td = TensorDict({"q": torch.zeros(2, dtype=torch.long), "visited": torch.zeros(2, dtype=torch.long)}, [2])
+    AutomatonHistory(3, visited_key="visited")(td)
+
+
 CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     # --- envs: seeds, devices, actions, maps
     ("PLPOMDPEnv seed=-1", lambda: PLPOMDPEnv(_model(), seed=-1), ConfigError, r"seed=-1 must be an integer"),
@@ -219,6 +261,22 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         ConfigError,
         r"run_dir='/proc/torchrl_ltl_run' cannot be written",
     ),
+    # --- bringing one's own env: labels, holds, transforms without an env
+    ("Labeller fn=3", lambda: Labeller(3, aps=["a"]), ConfigError, r"fn must be callable"),
+    ("Labeller aps='ab'", lambda: Labeller(_left, aps="ab"), ConfigError, r"aps must be a sequence of proposition"),
+    ("Labeller aps=[a, a]", lambda: Labeller(_left, aps=["a", "a"]), ConfigError, r"distinct names.*\['a', 'a'\]"),
+    ("Labeller 17 aps", lambda: Labeller(_left, aps=[f"p{i}" for i in range(17)]), TooManyPropositionsError, r"17"),
+    ("Labeller fn shape", lambda: _label(lambda x: x[..., :1].float()), ShapeError, r"last dim must be 2 .* or 4"),
+    ("Labeller probability 1.5", lambda: _label(lambda x: x[..., :2].abs() + 1.5), ProbabilityError, r"\[0, 1\]"),
+    ("Labeller batch shape", lambda: _label(lambda x: torch.zeros(5, 2)), ShapeError, r"shape \[5, 2\] for a batch"),
+    ("Labeller missing key", lambda: _label(_left, in_keys=["pixels"]), ConfigError, r"no 'pixels'"),
+    ("HoldWrapper not an env", lambda: HoldWrapper(_model()), ConfigError, r"must be a TorchRL EnvBase, got PLPOMDP"),
+    ("HoldWrapper env with hold", lambda: HoldWrapper(PLPOMDPEnv(_model())), ConfigError, r"already takes a 'hold'"),
+    ("HoldWrapper vectorised env", lambda: HoldWrapper(_vectorised()), ConfigError, r"batch size \[3\] and steps"),
+    ("product on an env without hold", lambda: _no_hold_product(), ConfigError, r"Wrap it: .*HoldWrapper"),
+    ("history offline, no num_visited", lambda: _visited_offline(), NoParentEnvError, r"pass num_visited=V"),
+    ("window spec without env", lambda: ObservationWindow(3).transform_input_spec(None), NoParentEnvError, r"not"),
+    ("product without env", lambda: LDGBAProduct(_gf_a())(_labels()), NoParentEnvError, r"pass aps=\[\.\.\.\]"),
     # --- checkpoint files: truncated, zeroed or deleted, never loaded as data
     *[
         (

@@ -58,10 +58,9 @@ class _ChangeHistory(Transform):
         return self._add_spec(observation_spec, observation_spec)
 
     def transform_input_spec(self, input_spec: Composite) -> Composite:
+        parent = parent_env(self, "to read the spec of its input")
         input_spec = input_spec.clone()
-        self._add_spec(
-            input_spec["full_state_spec"], parent_env(self, "to read the spec of its input").full_observation_spec
-        )
+        self._add_spec(input_spec["full_state_spec"], parent.full_observation_spec)
         return input_spec
 
     # ------------------------------------------------------------------ data

@@ -90,8 +90,11 @@ class LDGBAProduct(Transform):
     ε-jumps, ``epsilon="action"`` (default): the action space becomes ``A + E`` (``E = ldgba.num_eps``);
     action ``A + e`` takes q's ``e``-th ε-jump. The transform sets the base env's ``"hold"`` input on
     those rows, so the world does not move (same state, observation, label, clock, env reward 0), only q
-    changes; ``("next", "epsilon_step")`` is True there, which tells :class:`ObservationWindow` not to
-    push an observation. ``"action_mask"`` allows action ``A + e`` only where q has an ``e``-th jump.
+    changes. :class:`~torchrl_ltl.envs.PLPOMDPEnv` and :class:`~torchrl_ltl.envs.WarehouseEnv` take that
+    input; any other env gets it from :class:`~torchrl_ltl.envs.HoldWrapper` (held rows are not stepped,
+    also under ``SerialEnv`` / ``ParallelEnv``). ``("next", "epsilon_step")`` is True there, which tells
+    :class:`ObservationWindow` not to push an observation. ``"action_mask"`` allows action ``A + e`` only
+    where q has an ``e``-th jump.
     **A masked ε action is a documented self-loop**: the world is held and q stays (an ε-step that
     changes nothing, reward 0); mask-aware policies (see :mod:`torchrl_ltl.modules`) never take one, and
     TorchRL's unmasked random actions (``check_env_specs``, ``init_random_frames``) stay harmless.
@@ -106,7 +109,9 @@ class LDGBAProduct(Transform):
     :meth:`~torchrl_ltl.evaluation.Oracle.policy` can act on ``("state", "q", "visited")``.
 
     All state lives in the tensordict (``q`` and ``visited`` are registered in the observation and state
-    specs), so collectors' partial resets, batched envs and replay buffers see consistent data.
+    specs), so collectors' partial resets, batched envs and replay buffers see consistent data. Called
+    offline (with ``aps`` and ``num_actions``), it recomputes the automaton's part of stored transitions,
+    see :meth:`forward`.
 
     Keys (``[*B]`` = the shape of ``label_key``: the env batch, plus the agent dim for per-agent labels):
     reads ``label_key`` long ``[*B]`` (bitmask over the env's propositions, re-indexed to ``ldgba.aps``
@@ -139,8 +144,10 @@ class LDGBAProduct(Transform):
         epsilon_prob: jump probability per step for ``epsilon="random"`` (default 0.05); not accepted
             with ``epsilon="action"``.
         terminate_on_sink: end the episode (``terminated``) when q enters the rejecting sink.
-        aps: the env's proposition names in label-bit order; read from the base env (``env.aps``, as
-            :class:`~torchrl_ltl.envs.PLPOMDPEnv` has) when omitted. Needed for batched base envs.
+        aps: the env's proposition names in label-bit order. When omitted they are read from a
+            :class:`Labeller` before the product, else from the base env (``env.aps``, as
+            :class:`~torchrl_ltl.envs.PLPOMDPEnv` has), for ``SerialEnv`` / ``ParallelEnv`` from one worker
+            built from their factory.
         num_actions: the env's number of moves A; read from the env's action spec when attached. Give
             it (with ``aps``) to use the transform without an env.
         label_key, action_key, q_key, visited_key, action_mask_key, accepting_key, epsilon_step_key,

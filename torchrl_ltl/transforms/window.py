@@ -128,8 +128,8 @@ class ObservationWindow(Transform):
 
     def transform_input_spec(self, input_spec: Composite) -> Composite:
         # The window is state: batched envs send it back to their workers, resets keep unreset rows.
-        input_spec = input_spec.clone()
         parent = parent_env(self, "to read the spec of its input")
+        input_spec = input_spec.clone()
         self._add_spec(input_spec["full_state_spec"], parent.full_observation_spec)
         return input_spec
 
