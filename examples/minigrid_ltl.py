@@ -15,7 +15,9 @@ Run from the repository root (needs the ``minigrid`` extra: ``pip install -e ".[
    automaton state with two acceptance sets; ``LDGBAProduct``'s frontier reward pays each tile once per round,
    and the agent's memories are the observation window and the history of (state, tiles seen this round).
 5. The paper's dual-LSTM DQN learns it. An episode succeeds when it completes a round (both tiles seen) within
-   MiniGrid's 40 steps without lava; success rates of the trained policy and of the untrained network.
+   MiniGrid's 40 steps without lava; success rates of the trained policy and of the untrained network, and
+   their mean returns over the oracle's: the exact optimum of the fully observable product, by value
+   iteration on the room written as a PL-POMDP (each move read off MiniGrid).
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ from torchrl.envs import Compose, GymWrapper, SerialEnv, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.envs import HoldWrapper
+from torchrl_ltl.envs import PLPOMDP, HoldWrapper
+from torchrl_ltl.evaluation import Oracle
 from torchrl_ltl.modules import make_egreedy_module, make_q_actor
 from torchrl_ltl.training import DQNLearner, LossConfig, OptimConfig, ReplayConfig, make_replay_buffer
 from torchrl_ltl.transforms import AutomatonHistory, Labeller, LDGBAProduct, ObservationWindow
@@ -45,6 +48,7 @@ TASK = "GF red & GF blue & G !lava"
 APS = ("red", "blue", "lava")
 STEPS = 40  # MiniGrid's episode length
 DETECTION = 0.9  # probability that a tile is detected when the agent stands on it
+GAMMA = 0.95
 
 
 class TwoTilesEnv(MiniGridEnv):
@@ -98,6 +102,37 @@ def tile_labels(tile: torch.Tensor) -> torch.Tensor:
     return on * torch.tensor([DETECTION, DETECTION, 1.0])
 
 
+def room_model() -> PLPOMDP:
+    """The room as a PL-POMDP over (cell, heading), each move read off MiniGrid itself: the oracle's exact model.
+
+    Only the oracle uses it (value iteration on the fully observable product): the agent sees MiniGrid's view.
+    Lava cells absorb (MiniGrid ends the episode there; the product's rejecting sink ends it first).
+    """
+    room = TwoTilesEnv()
+    room.reset(seed=0)
+    states = [((x, y), d) for y in range(1, 5) for x in range(1, 5) for d in range(4)]
+    index = {state: i for i, state in enumerate(states)}
+    transitions = torch.zeros(len(states), 3, len(states), dtype=torch.float64)
+    labels = {}
+    for i, (cell, heading) in enumerate(states):
+        tile = room.grid.get(*cell)
+        kind = None if tile is None else (tile.type, tile.color)
+        if kind == ("lava", "red"):
+            transitions[i, :, i] = 1.0
+            labels[i] = {("lava",): 1.0}
+            continue
+        if kind is not None:
+            name = kind[1]  # the red or the blue floor tile, detected with probability DETECTION
+            labels[i] = {(name,): DETECTION, (): 1.0 - DETECTION}
+        for action in range(3):
+            room.agent_pos, room.agent_dir, room.step_count = cell, heading, 0
+            room.step(action)
+            transitions[i, action, index[(tuple(int(v) for v in room.agent_pos), int(room.agent_dir))]] = 1.0
+    initial = torch.zeros(len(states), dtype=torch.float64)
+    initial[index[((1, 1), 0)]] = 1.0
+    return PLPOMDP(transitions, torch.eye(len(states)), labels, initial, aps=APS)
+
+
 def make_world() -> GymWrapper:
     return GymWrapper(TileObservation(TwoTilesEnv()), categorical_action_encoding=True)
 
@@ -119,15 +154,18 @@ def make_env(num_envs: int, task: LDGBA, seed: int) -> TransformedEnv:
     return env
 
 
-def success_rate(env: TransformedEnv, policy, episodes: int, seed: int) -> float:
-    """Share of episodes that complete a round (the frontier pays every acceptance set) before their first done."""
+def score(env: TransformedEnv, policy, episodes: int, seed: int) -> tuple[float, float]:
+    """``(success rate, mean return)`` of greedy episodes on fixed seeds, each scored up to its first done.
+
+    An episode succeeds when it completes a round (the frontier paid every acceptance set) without lava.
+    """
     product = env.transform[1]
     needed = product.ldgba.num_sets * product.reward
-    successes = []
+    returns, trapped_all = [], []
     with torch.random.fork_rng(devices=[]), set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         torch.manual_seed(seed)
         env.set_seed(seed)
-        while len(successes) * env.batch_size[0] < episodes:
+        while len(returns) * env.batch_size[0] < episodes:
             td = env.reset()
             active = torch.ones(env.batch_size, dtype=torch.bool)
             paid = torch.zeros(env.batch_size)
@@ -139,8 +177,10 @@ def success_rate(env: TransformedEnv, policy, episodes: int, seed: int) -> float
                 trapped |= active & (nxt["q"] == product.ldgba.sink)
                 active &= ~nxt["done"].squeeze(-1)
                 td = step_mdp(td)
-            successes.append((paid >= needed) & ~trapped)
-    return float(torch.cat(successes)[:episodes].double().mean())
+            returns.append(paid)
+            trapped_all.append(trapped)
+    paid, trapped = torch.cat(returns)[:episodes].double(), torch.cat(trapped_all)[:episodes]
+    return float(((paid >= needed) & ~trapped).double().mean()), float(paid.mean())
 
 
 def batch_keys(actor) -> list:
@@ -161,8 +201,8 @@ def main(frames: int, seed: int = 0, episodes: int = 160) -> dict[str, float]:
     collector = Collector(env, TensorDictSequential(actor, egreedy), frames_per_batch=256, total_frames=frames,
                           auto_register_policy_transforms=False)  # fmt: skip
     buffer, store = make_replay_buffer(ReplayConfig(size=50_000, batch_size=128), keys=batch_keys(actor), n_steps=3,
-                                       gamma=0.95)  # fmt: skip
-    learner = DQNLearner(actor, LossConfig(gamma=0.95, target_update="soft", tau=0.01), OptimConfig(lr=1e-3))
+                                       gamma=GAMMA)  # fmt: skip
+    learner = DQNLearner(actor, LossConfig(gamma=GAMMA, target_update="soft", tau=0.01), OptimConfig(lr=1e-3))
     start = time.perf_counter()
     for batch in collector:
         buffer.extend(store(batch))
@@ -173,11 +213,15 @@ def main(frames: int, seed: int = 0, episodes: int = 160) -> dict[str, float]:
     collector.shutdown()
     seconds = time.perf_counter() - start
 
-    scores = {name: success_rate(eval_env, policy, episodes, seed=seed + 1)
-              for name, policy in {"DQN": actor, "untrained": untrained}.items()}  # fmt: skip
-    print(f"trained on {frames:,} frames in {seconds:.0f} s")
-    for name, score in scores.items():
-        print(f"{name:>9}: success rate {score:.3f} over {episodes} episodes")
+    # The oracle: the optimal policy of the fully observable product (same task, reward, discount, 40 moves).
+    oracle = Oracle(room_model(), task, gamma=GAMMA).expected(STEPS)["return_mean"]
+    print(f"trained on {frames:,} frames in {seconds:.0f} s; oracle's expected return {oracle:.1f}")
+    scores = {}
+    for name, policy in {"DQN": actor, "untrained": untrained}.items():
+        success, mean_return = score(eval_env, policy, episodes, seed=seed + 1)
+        scores[name], scores[f"{name}_ratio"] = success, mean_return / oracle
+        print(f"{name:>9}: success rate {success:.3f}, return {mean_return:.1f}, ratio to oracle "
+              f"{mean_return / oracle:.3f} over {episodes} episodes")  # fmt: skip
     eval_env.close()
     return {**scores, "frames": frames, "seconds": seconds}
 
