@@ -48,7 +48,4 @@ def read_aps(env: EnvBase, label_key: NestedKey = "label") -> tuple[str, ...] | 
     inner = getattr(env, "env", None)  # HoldWrapper and similar wrappers of a TorchRL env
     if isinstance(inner, EnvBase):
         return read_aps(inner, label_key)
-    try:
-        return _names(getattr(env, "aps", None))
-    except Exception:  # noqa: BLE001 - wrappers forward unknown attributes and may raise anything
-        return None
+    return _names(getattr(env, "aps", None))
