@@ -110,5 +110,17 @@ def test_the_stack_passes_check_env_specs_single_serial_parallel():
 
 def test_the_example_runs_for_a_few_steps():
     scores = EXAMPLE["main"](frames=512, episodes=16)
-    assert set(scores) == {"DQN", "untrained", "frames", "seconds"}
+    assert set(scores) == {"DQN", "untrained", "DQN_ratio", "untrained_ratio", "frames", "seconds"}
     assert 0.0 <= scores["DQN"] <= 1.0 and 0.0 <= scores["untrained"] <= 1.0 and scores["frames"] == 512
+    assert 0.0 <= scores["DQN_ratio"] <= 1.05  # the oracle is the optimum of the fully observable product
+
+
+def test_the_oracle_room_is_minigrids_room():
+    # Moves read off MiniGrid: forward from the start reaches the red tile in 3 steps; lava absorbs.
+    model = EXAMPLE["room_model"]()
+    state = int(model.initial.argmax())
+    for _ in range(3):
+        state = int(model.transitions[state, 2].argmax())
+    values, probs = model.label_distribution()
+    red = 1 << EXAMPLE["APS"].index("red")
+    assert dict(zip(values[state].tolist(), probs[state].tolist(), strict=True)) == pytest.approx({red: 0.9, 0: 0.1})
