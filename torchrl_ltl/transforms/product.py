@@ -9,11 +9,11 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Binary, Categorical, Composite, TensorSpec
 from torchrl.envs import EnvBase, Transform
-from torchrl.envs.batched_envs import BatchedEnvBase
 
 from ..automata import LDGBA, MAX_PROPOSITIONS, LabelProjection, ProductTables, product_tables
 from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
-from ..errors import ConfigError, TooManyPropositionsError
+from ..errors import ConfigError, NoParentEnvError, TooManyPropositionsError
+from ._aps import read_aps
 from ._checks import ROOT_HINT, keep_unreset, positive_int, require, spec_entry
 
 __all__ = ["EPSILON_MODES", "LDGBAProduct"]
@@ -90,8 +90,11 @@ class LDGBAProduct(Transform):
     ε-jumps, ``epsilon="action"`` (default): the action space becomes ``A + E`` (``E = ldgba.num_eps``);
     action ``A + e`` takes q's ``e``-th ε-jump. The transform sets the base env's ``"hold"`` input on
     those rows, so the world does not move (same state, observation, label, clock, env reward 0), only q
-    changes; ``("next", "epsilon_step")`` is True there, which tells :class:`ObservationWindow` not to
-    push an observation. ``"action_mask"`` allows action ``A + e`` only where q has an ``e``-th jump.
+    changes. :class:`~torchrl_ltl.envs.PLPOMDPEnv` and :class:`~torchrl_ltl.envs.WarehouseEnv` take that
+    input; any other env gets it from :class:`~torchrl_ltl.envs.HoldWrapper` (held rows are not stepped,
+    also under ``SerialEnv`` / ``ParallelEnv``). ``("next", "epsilon_step")`` is True there, which tells
+    :class:`ObservationWindow` not to push an observation. ``"action_mask"`` allows action ``A + e`` only
+    where q has an ``e``-th jump.
     **A masked ε action is a documented self-loop**: the world is held and q stays (an ε-step that
     changes nothing, reward 0); mask-aware policies (see :mod:`torchrl_ltl.modules`) never take one, and
     TorchRL's unmasked random actions (``check_env_specs``, ``init_random_frames``) stay harmless.
@@ -106,7 +109,9 @@ class LDGBAProduct(Transform):
     :meth:`~torchrl_ltl.evaluation.Oracle.policy` can act on ``("state", "q", "visited")``.
 
     All state lives in the tensordict (``q`` and ``visited`` are registered in the observation and state
-    specs), so collectors' partial resets, batched envs and replay buffers see consistent data.
+    specs), so collectors' partial resets, batched envs and replay buffers see consistent data. Called
+    offline (with ``aps`` and ``num_actions``), it recomputes the automaton's part of stored transitions,
+    see :meth:`forward`.
 
     Keys (``[*B]`` = the shape of ``label_key``: the env batch, plus the agent dim for per-agent labels):
     reads ``label_key`` long ``[*B]`` (bitmask over the env's propositions, re-indexed to ``ldgba.aps``
@@ -139,8 +144,10 @@ class LDGBAProduct(Transform):
         epsilon_prob: jump probability per step for ``epsilon="random"`` (default 0.05); not accepted
             with ``epsilon="action"``.
         terminate_on_sink: end the episode (``terminated``) when q enters the rejecting sink.
-        aps: the env's proposition names in label-bit order; read from the base env (``env.aps``, as
-            :class:`~torchrl_ltl.envs.PLPOMDPEnv` has) when omitted. Needed for batched base envs.
+        aps: the env's proposition names in label-bit order. When omitted they are read from a
+            :class:`Labeller` before the product, else from the base env (``env.aps``, as
+            :class:`~torchrl_ltl.envs.PLPOMDPEnv` has), for ``SerialEnv`` / ``ParallelEnv`` from one worker
+            built from their factory.
         num_actions: the env's number of moves A; read from the env's action spec when attached. Give
             it (with ``aps``) to use the transform without an env.
         label_key, action_key, q_key, visited_key, action_mask_key, accepting_key, epsilon_step_key,
@@ -263,31 +270,33 @@ class LDGBAProduct(Transform):
         self.__dict__["_t"] = _Tables(self.tables, num_actions, self.epsilon == "action", labels, device)
         self.__dict__["_num_actions"] = num_actions
 
-    def _world_aps(self, env: EnvBase) -> tuple[str, ...]:
+    def _world_aps(self, parent: EnvBase) -> tuple[str, ...]:
         if self._given_aps is not None:
             return self._given_aps
-        # Batched envs dispatch attribute reads to their workers (lists, lazily started): not read here.
-        aps = None if isinstance(env, BatchedEnvBase) else getattr(env, "aps", None)
-        if not (isinstance(aps, (tuple, list)) and all(isinstance(p, str) for p in aps)):
+        aps = read_aps(parent, self.label_key)
+        if aps is None:
             raise ConfigError(
-                f"LDGBAProduct: cannot read the proposition names from {type(env).__name__}; pass "
+                f"LDGBAProduct: cannot read the proposition names of {self.label_key!r} from "
+                f"{type(parent.base_env).__name__}; put a Labeller(fn, aps=[...]) before the product, or pass "
                 "aps=... (the env's proposition names in label-bit order, e.g. model.aps)."
             )
-        return tuple(aps)
+        return aps
 
     def _setup(self) -> None:
         parent = self.parent
         if parent is None:
             if self.__dict__["_t"] is None:
-                raise ConfigError(
-                    "LDGBAProduct: not attached to an env; attach it with TransformedEnv or pass aps= and num_actions=."
+                raise NoParentEnvError(
+                    "LDGBAProduct: not attached to an env, so it cannot read the moves and propositions; attach it "
+                    "with TransformedEnv(env, LDGBAProduct(...)) or pass aps=[...] and num_actions=A."
                 )
             return
         action_spec = spec_entry(parent.full_action_spec, self.action_key, "LDGBAProduct", "the world's moves")
         if not isinstance(action_spec, Categorical):
             raise ConfigError(
                 f"LDGBAProduct: the env's {self.action_key!r} must have a Categorical spec (integer moves), "
-                f"got {type(action_spec).__name__}."
+                f"got {type(action_spec).__name__}; for gymnasium envs pass categorical_action_encoding=True to "
+                "GymEnv / GymWrapper."
             )
         num_actions = int(action_spec.space.n)
         if self._given_num_actions is not None and self._given_num_actions != num_actions:
@@ -306,9 +315,10 @@ class LDGBAProduct(Transform):
             raise ConfigError(
                 f"LDGBAProduct: epsilon='action' with {self.num_eps_actions} ε-jumps needs an env that accepts a "
                 f"{self.hold_key!r} input (hold the world while q jumps), as PLPOMDPEnv does; "
-                f"{type(parent.base_env).__name__} has none. Use epsilon='random' or an env with hold."
+                f"{type(parent.base_env).__name__} has none. Wrap it: TransformedEnv(HoldWrapper(env), ...) "
+                "(torchrl_ltl.envs.HoldWrapper), or use epsilon='random'."
             )
-        self._build(num_actions, self._world_aps(parent.base_env), parent.device or torch.device("cpu"))
+        self._build(num_actions, self._world_aps(parent), parent.device or torch.device("cpu"))
         self.__dict__["_built_for_env"] = True
 
     def _specs(self, shape: torch.Size, device) -> tuple[dict[NestedKey, TensorSpec], dict[NestedKey, TensorSpec]]:
@@ -420,10 +430,15 @@ class LDGBAProduct(Transform):
         self._write(next_tensordict, _rows(t.next, row))
         next_tensordict.set(self.accepting_key, flags[..., :1])
         next_tensordict.set(self.epsilon_step_key, jump)
-        next_tensordict.set(self.reward_key, next_tensordict.get(self.reward_key) + _rows(t.reward, row))
+        reward = _rows(t.reward, row)
+        previous = next_tensordict.get(self.reward_key, None)
+        next_tensordict.set(self.reward_key, reward if previous is None else previous + reward)
         if self._terminates:
             sink = flags[..., 1:]
-            terminated = next_tensordict.get("terminated")
+            terminated = next_tensordict.get("terminated", None)
+            if terminated is None:  # offline, on a transition stored without done flags
+                terminated = torch.zeros_like(sink)
+                next_tensordict.set("done", terminated)
             if sink.dim() > terminated.dim():  # per-agent automata, one shared done: any agent's sink ends it
                 sink = sink.flatten(terminated.dim() - 1).any(-1, keepdim=True)
             next_tensordict.set("terminated", terminated | sink)
@@ -442,10 +457,21 @@ class LDGBAProduct(Transform):
         return torch.where(jump, t.jumps.take(z * t.num_eps + e), z)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        raise NotImplementedError(
-            "LDGBAProduct cannot be called independently: it holds the base env on ε-steps and adds to the "
-            "env's reward, so it only runs inside a TransformedEnv (replay buffers already store its outputs)."
-        )
+        """Offline: the automaton's part of a stored transition, or of a first step when there is no ``"next"``.
+
+        Without ``"next"``, writes the reset outputs (``q0`` from the root label). With it, reads the root
+        ``q`` (computed from the root label when missing), the action and ``("next", label_key)`` and writes
+        the step outputs into ``"next"``, adding the automaton reward to ``("next", reward_key)`` (taken as 0
+        when missing). Needs an env or ``aps=`` and ``num_actions=``.
+        """
+        if self.__dict__["_t"] is None:
+            self._setup()
+        next_tensordict = tensordict.get("next", None)
+        if next_tensordict is None or self.q_key not in tensordict.keys(True, True):
+            self._reset(tensordict.empty(), tensordict)
+        if next_tensordict is not None:
+            tensordict.set("next", self._step(tensordict, next_tensordict))
+        return tensordict
 
     def __repr__(self) -> str:
         return (
