@@ -23,7 +23,8 @@ def test_offline_wandb_run_folder(recipe, make_cfg, tmp_path, monkeypatch):
     logged = history(runs[0])
     ratios = [e["ratio_to_oracle"] for e in metrics["evaluations"]]
     assert logged["eval/ratio_to_oracle"] == pytest.approx(ratios) and logged["eval/step"] == [128, 256]
-    assert logged["train/step"] == [128, 256] and len(logged["train/loss"]) == 2
+    # 5-step returns hold back each env row's last steps: the first update comes with the second batch.
+    assert logged["train/step"] == [128, 256] and len(logged["train/loss"]) == 1
     assert logged["final/return_mean"] == pytest.approx([metrics["final"]["return_mean"]])
     assert logged["figures/reward_curve/_type"] == ["image-file"] and logged["figures/path/_type"] == ["image-file"]
     assert {"env", "loss", "optim", "exploration"} <= config_keys(runs[0])

@@ -39,14 +39,15 @@ def _adam_steps(checkpoint) -> set[int]:
 
 def test_resume_continues_from_checkpoint(recipe, make_cfg, tmp_path):
     run_dir = tmp_path / "run"
-    first = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128"))
+    one_step = "loss.n_steps=1"  # every frame a row at once (n-step storage holds the last steps back)
+    first = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128", one_step))
     checkpoint = _newest(run_dir)
     assert RunCheckpoint.read(checkpoint, "progress")["frames"] == 256 and _stored_rows(checkpoint) == 256
     assert _adam_steps(checkpoint) == {first["updates"]} == {4}
 
     # The same command with resume=true and a longer run goes on where it stopped.
     resumed = recipe.train(make_cfg("task2_static_q", "checkpoint.interval_frames=128", "resume=true",
-                                    "collector.total_frames=512"))  # fmt: skip
+                                    "collector.total_frames=512", one_step))  # fmt: skip
     checkpoint = _newest(run_dir)
     assert resumed["frames"] == RunCheckpoint.read(checkpoint, "progress")["frames"] == 512
     assert _stored_rows(checkpoint) == 512  # 256 old + 256 new frames
@@ -67,7 +68,7 @@ def test_resume_restores_networks_and_keeps_the_best_policy(recipe, make_cfg, tm
     first = recipe.train(make_cfg("task2_static_label"))
     # Nothing left to collect: the resumed run only restores, evaluates and saves the model.
     again = recipe.train(make_cfg("task2_static_label", "resume=true", "eval.final_policy=last"))
-    assert again["frames"] == 256 and again["updates"] == 4 and again["best"] == first["best"]
+    assert again["frames"] == 256 and again["updates"] == first["updates"] == 2 and again["best"] == first["best"]
     actor = torch.load(run_dir / "model.pt", weights_only=False)["actor"]
     loss = RunCheckpoint.read(_newest(run_dir), "learners")["learners"][0]["loss"]
     assert len(actor) > 10

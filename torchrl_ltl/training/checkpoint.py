@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict, is_tensor_collection
+from tensordict import TensorDict, TensorDictBase, is_tensor_collection
 from torchrl.checkpoint import (
     Checkpoint,
     CheckpointAdapter,
@@ -40,6 +40,7 @@ from torchrl.checkpoint import (
     StateDictCheckpointAdapter,
 )
 from torchrl.data import ReplayBuffer
+from torchrl.envs import Compose, MultiStepTransform
 
 from ..errors import ConfigError
 
@@ -88,41 +89,72 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
 
     adapter_id = "torchrl_ltl.filled_replay_buffer"
     data_file = "rows.npz"
+    held_file = "held.npz"
     state_file = "cursor.pt"
 
     def save(self, component: ReplayBuffer, path: Path, *, args, kwargs) -> None:
         path.mkdir(parents=True, exist_ok=True)
         storage = component.storage
         filled = storage.shape[0] if len(storage) else 0  # along the storage's first dim (time, for ndim=2)
-        arrays, nested = {}, {}
-        if filled:
-            data = storage.get(slice(0, filled))
-            arrays = {_path(key): value.cpu().numpy() for key, value in data.items(True, True)}
-            # Nested tensordicts may have more batch dims than the storage (the agents' [N, agents] entries).
-            nested = {
-                _path(key): list(value.batch_size) for key, value in data.items(True) if is_tensor_collection(value)
-            }
+        arrays, nested = _arrays(storage.get(slice(0, filled))) if filled else ({}, {})
         np.savez_compressed(path / self.data_file, **arrays)
-        state = {"writer": component.writer.state_dict(), "filled": filled, "nested": nested}
+        # The steps an n-step transform holds back until the next ones arrive are part of the buffer's state:
+        # without them a resumed run would store different rows than the uninterrupted one.
+        held = [transform._buffer for transform in _multi_steps(component)]
+        held_arrays = {f"{i}/{key}": value for i, td in enumerate(held) if td is not None for key, value in
+                       _arrays(td)[0].items()}  # fmt: skip
+        np.savez_compressed(path / self.held_file, **held_arrays)
+        state = {"writer": component.writer.state_dict(), "filled": filled, "nested": nested,
+                 "held": [None if td is None else (list(td.batch_size), _arrays(td)[1]) for td in held]}  # fmt: skip
         torch.save(state, path / self.state_file)
 
     def load(self, component: ReplayBuffer, path: Path, *, map_location, tensor_load_kwargs, args, kwargs) -> None:
         state = torch.load(path / self.state_file, weights_only=True)
-        with np.load(path / self.data_file) as npz:
-            bad = npz.zip.testzip()  # CRC of every member: a damaged file fails here, not as zeros later
-            if bad is not None:
-                raise CheckpointError(f"{path / self.data_file}: member {bad} is damaged")
-            arrays = {key: torch.from_numpy(npz[key]) for key in npz.files}
+        arrays = _read_npz(path / self.data_file)
         if state["filled"]:
             shape = next(iter(arrays.values())).shape[: component.storage.ndim]
-            data = TensorDict({tuple(key.split("/")): value for key, value in arrays.items()}, batch_size=shape)
-            for key in sorted(state["nested"], key=lambda k: k.count("/")):  # parents first
-                nested_key, batch_size = tuple(key.split("/")), torch.Size(state["nested"][key])
-                if data.get(nested_key, None) is None:  # a nested tensordict without leaves
-                    data.set(nested_key, TensorDict({}, batch_size=batch_size))
-                data.get(nested_key).batch_size = batch_size
+            data = _tensordict(arrays, state["nested"], shape)
             component.storage.set(slice(0, state["filled"]), data.to(component.storage.device))
         component.writer.load_state_dict(state["writer"])
+        held = _read_npz(path / self.held_file) if (path / self.held_file).exists() else {}
+        for i, (transform, saved) in enumerate(zip(_multi_steps(component), state.get("held", []), strict=False)):
+            if saved is not None:
+                batch_size, nested = saved
+                mine = {key[len(f"{i}/") :]: value for key, value in held.items() if key.startswith(f"{i}/")}
+                transform._buffer = _tensordict(mine, nested, torch.Size(batch_size)).to(component.storage.device)
+
+
+def _multi_steps(component: ReplayBuffer) -> list[MultiStepTransform]:
+    transform = component.transform
+    return [
+        t for t in (transform if isinstance(transform, Compose) else [transform]) if isinstance(t, MultiStepTransform)
+    ]
+
+
+def _arrays(data: TensorDictBase) -> tuple[dict[str, np.ndarray], dict[str, list[int]]]:
+    """A tensordict's leaves as NumPy arrays by ``/``-joined key, and the batch sizes of its nested tensordicts
+    (they may have more batch dims than the storage: the agents' ``[N, agents]`` entries)."""
+    arrays = {_path(key): value.cpu().numpy() for key, value in data.items(True, True)}
+    nested = {_path(key): list(value.batch_size) for key, value in data.items(True) if is_tensor_collection(value)}
+    return arrays, nested
+
+
+def _tensordict(arrays: Mapping[str, torch.Tensor], nested: Mapping[str, list[int]], shape: torch.Size) -> TensorDict:
+    data = TensorDict({tuple(key.split("/")): value for key, value in arrays.items()}, batch_size=shape)
+    for key in sorted(nested, key=lambda k: k.count("/")):  # parents first
+        nested_key, batch_size = tuple(key.split("/")), torch.Size(nested[key])
+        if data.get(nested_key, None) is None:  # a nested tensordict without leaves
+            data.set(nested_key, TensorDict({}, batch_size=batch_size))
+        data.get(nested_key).batch_size = batch_size
+    return data
+
+
+def _read_npz(path: Path) -> dict[str, torch.Tensor]:
+    with np.load(path) as npz:
+        bad = npz.zip.testzip()  # CRC of every member: a damaged file fails here, not as zeros later
+        if bad is not None:
+            raise CheckpointError(f"{path}: member {bad} is damaged")
+        return {key: torch.from_numpy(npz[key]) for key in npz.files}
 
 
 def _path(key: str | tuple[str, ...]) -> str:
