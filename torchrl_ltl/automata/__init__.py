@@ -10,6 +10,7 @@ Examples:
 
 from __future__ import annotations
 
+from ._worker import start_translation_worker
 from .label_projection import LabelProjection
 from .ldgba import LDGBA, MAX_PROPOSITIONS, LDGBATensors
 from .paper import AUTHORS_AUTOMATA, authors_automaton
@@ -25,4 +26,5 @@ __all__ = [
     "REWARD_MODES",
     "AUTHORS_AUTOMATA",
     "authors_automaton",
+    "start_translation_worker",
 ]

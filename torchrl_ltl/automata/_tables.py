@@ -231,6 +231,20 @@ def _widen_deterministic_part(t: ClassTables) -> ClassTables:
     return ClassTables(t.alphabet, t.delta, t.marks, t.eps, t.det | ~reaches, t.initial, t.num_sets)
 
 
+def _merge_letter_classes(t: ClassTables) -> ClassTables:
+    """Letter classes that every state reads alike (same successor, same marks) become one class."""
+    columns = np.concatenate([t.delta, t.marks], 0).T
+    _, first, inverse = np.unique(columns, axis=0, return_index=True, return_inverse=True)
+    if first.size == columns.shape[0]:
+        return t
+    rank = np.empty(first.size, np.int64)
+    rank[np.argsort(first)] = np.arange(first.size)
+    keep = np.sort(first)
+    old_to_new = rank[inverse.ravel()]
+    alphabet = Alphabet(t.alphabet.aps, old_to_new[t.alphabet.letter_class], t.alphabet.representative[keep])
+    return ClassTables(alphabet, t.delta[:, keep], t.marks[:, keep], t.eps, t.det, t.initial, t.num_sets)
+
+
 def reduce_tables(t: ClassTables, mark_all: bool = False) -> ClassTables:
     """Trim, widen the deterministic part, merge bisimilar states, renumber.
 
@@ -239,7 +253,7 @@ def reduce_tables(t: ClassTables, mark_all: bool = False) -> ClassTables:
         mark_all: the source acceptance was ``t`` (every infinite run accepts): mark set 0 on every
             deterministic-part transition that avoids the sink, so that safety tasks still give reward.
     """
-    t = _renumber(_merge_bisimilar(_widen_deterministic_part(_trim(t))))
+    t = _merge_letter_classes(_renumber(_merge_bisimilar(_widen_deterministic_part(_trim(t)))))
     if mark_all:
         sink = t.sink()
         marks = np.where(t.det[:, None] & (t.delta != (-1 if sink is None else sink)), 1, 0)

@@ -17,6 +17,8 @@ import spot
 
 from ._budget import Budget
 from ._gfm import gfm_certificate
+from ._jumps import add_covered_jumps, drop_dominated_jumps
+from ._master import from_master_theorem
 from ._omega import OmegaAutomaton
 from ._semidet import (
     deterministic_part,
@@ -35,6 +37,11 @@ __all__ = ["ldgba_tables_from_twa", "ldgba_tables_from_formula"]
 #: rarely shrinks an automaton by more).
 _GROWTH = 4
 _MIN_LIMIT = 64
+#: The master-theorem construction reads letters one at a time, so it is held to a tighter limit.
+_MASTER_GROWTH = 2
+#: Constructions whose results are good for MDPs by their proof (the certificate of ``_gfm`` is too weak).
+_PROVED = ("breakpoint", "master")
+_LAST_WINNER: list = []
 
 
 def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
@@ -61,6 +68,16 @@ def _rank(t: ClassTables) -> tuple[int, int, int]:
     return (t.size(), sum(len(e) for e in t.eps), t.num_sets)
 
 
+def _shrink(t: ClassTables) -> ClassTables:
+    """Drop dominated jumps; then add covered jumps, merge what became equal and drop again (if smaller)."""
+    best = t
+    for step in (drop_dominated_jumps, add_covered_jumps):
+        candidate = reduce_tables(drop_dominated_jumps(reduce_tables(step(best))))
+        if _rank(candidate) < _rank(best):
+            best = candidate
+    return best
+
+
 def _certified(t: ClassTables) -> bool:
     return gfm_certificate(t.delta, t.marks, t.eps, t.det, t.initial, t.sink())
 
@@ -70,43 +87,68 @@ def _best(
     aps: tuple[str, ...],
     given: spot.twa_graph | None = None,
     budget: Budget | None = None,
+    extra: Callable[[int | None], ClassTables | None] | None = None,
 ) -> ClassTables:
+    """The smallest result of the constructions that fit Spot's automata (and ``extra``, built from the formula)."""
     best: ClassTables | None = None
+    best_name = None
+    kept: list[tuple[str, ClassTables]] = []  # every result that passed, for the jump reductions
     capped = False  # a construction stopped at the budget's state limit
     tgba = make("GeneralizedBuchi", "deterministic")
-    attempts = ([given] if given is not None else []) + [tgba] + list(_more_candidates(make, tgba, budget))
-    for twa in attempts:
+    mark_all = tgba.acc().is_t()
+
+    def attempts() -> Iterator[tuple[str, Callable[[int | None], ClassTables | None], bool]]:
+        for twa in ([given] if given is not None else []) + [tgba]:
+            for name, build in _constructions(read_twa(twa, aps)):
+                yield name, build, twa.acc().is_t()
+        if extra is not None and (best is None or best.size() > 1):
+            yield "master", extra, mark_all
+        for twa in _more_candidates(make, tgba, budget):
+            if best is not None and twa.num_states() > _GROWTH * best.num_states:
+                continue  # every construction on a deterministic automaton keeps all its states
+            for name, build in _constructions(read_twa(twa, aps)):
+                yield name, build, twa.acc().is_t()
+
+    for name, build, safety in attempts():
+        growth = _MASTER_GROWTH if name == "master" else _GROWTH
+        limit = None if best is None else max(_MIN_LIMIT, growth * best.num_states)
         if budget is not None:
             budget.check(states=None if best is None else best.num_states)
-        aut = read_twa(twa, aps)
-        for name, build in _constructions(aut):
-            limit = None if best is None else max(_MIN_LIMIT, _GROWTH * best.num_states)
-            if budget is not None:
-                budget.check()
-                capped_here = limit is None or limit > budget.max_states
-                limit = budget.max_states if capped_here else limit
-            try:
-                tables = build(limit)
-            except TooLarge:
-                capped = capped or (budget is not None and capped_here)
-                continue
-            if tables is None:
-                continue
-            tables = reduce_tables(tables, mark_all=twa.acc().is_t())
-            if best is not None and _rank(tables) >= _rank(best):
-                continue
-            # Breakpoint states are only language-equivalent, not similar, to their jump targets (see
-            # from_breakpoint); the ε-jumps-from-initial-states construction is kept only when certified.
-            if name == "breakpoint" or _certified(tables):
+            capped_here = limit is None or limit > budget.max_states
+            limit = budget.max_states if capped_here else limit
+        try:
+            tables = build(limit)
+        except TooLarge:
+            capped = capped or (budget is not None and capped_here)
+            continue
+        if tables is None:
+            continue
+        tables = reduce_tables(tables, mark_all=safety)
+        if best is not None and tables.size() > 2 * best.size():  # shrinking rarely halves
+            continue
+        # Breakpoint and master-theorem states are only language-equivalent, not similar, to their jump
+        # targets (see their modules); the ε-jumps-from-initial-states construction is kept only when certified.
+        if name in _PROVED or _certified(tables):
+            kept.append((name, tables))
+            if best is None or _rank(tables) < _rank(best):
                 best = tables
-            else:
-                assert name == "jumps", f"the {name} construction failed its good-for-MDPs check"
+        else:
+            assert name == "jumps", f"the {name} construction failed its good-for-MDPs check"
     if best is None and capped:
         raise budget.too_many_states()
+    # The jump reductions cost more than most constructions: only for the results that may still win.
+    for name, tables in sorted(kept, key=lambda nt: _rank(nt[1])):
+        if best is None or tables.size() > 2 * best.size():
+            break
+        if any(tables.eps):
+            tables = _shrink(tables)
+        if _rank(tables) < _rank(best) or tables is best:
+            best, best_name = tables, name
+    _LAST_WINNER[:] = [best_name]
     if budget is not None and best is not None:
         budget.check(states=best.num_states)
     # Only an automaton without any accepting run (acceptance ``f``) fits no construction.
-    return best if best is not None else only_sink(aut.alphabet, 1)
+    return best if best is not None else only_sink(read_twa(tgba, aps).alphabet, 1)
 
 
 def _more_candidates(
@@ -127,7 +169,12 @@ def _more_candidates(
 
 def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for an LTL formula."""
-    return _best(lambda *opts: spot.translate(formula, *opts), aps, budget=budget)
+    return _best(
+        lambda *opts: spot.translate(formula, *opts),
+        aps,
+        budget=budget,
+        extra=lambda limit: from_master_theorem(formula, aps, limit),
+    )
 
 
 def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:

@@ -17,11 +17,12 @@ import select
 import struct
 import subprocess
 import sys
+import time
 from typing import IO, Any
 
 from ._budget import Budget
 
-__all__ = ["IN_PROCESS_LENGTH", "serve", "translate_in_worker"]
+__all__ = ["IN_PROCESS_LENGTH", "serve", "start_translation_worker", "translate_in_worker"]
 
 #: Formulas up to this length (``spot.length``) translate in-process.
 IN_PROCESS_LENGTH = 40
@@ -70,6 +71,25 @@ class _Worker:
 
 
 atexit.register(_Worker.stop)
+
+
+def start_translation_worker() -> float:
+    """Start the worker for long formulas now rather than on the first one, and wait until it answers.
+
+    The first long formula otherwise pays the start-up (a Python interpreter importing Spot and this
+    package: about a second). Nothing happens when the worker already runs.
+
+    Returns:
+        The seconds it took (a few milliseconds when the worker was already running).
+
+    Examples:
+        >>> from torchrl_ltl.automata import start_translation_worker
+        >>> start_translation_worker() >= 0.0
+        True
+    """
+    start = time.perf_counter()
+    translate_in_worker("G a", ("a",), Budget("G a", seconds=60.0))
+    return time.perf_counter() - start
 
 
 def translate_in_worker(formula: str, aps: tuple[str, ...], budget: Budget):

@@ -1,0 +1,88 @@
+"""Reductions of the ε-jumps of LDGBA tables that keep both the language and goodness for MDPs.
+
+Both rest on language inclusion between states, shown by direct simulation in the deterministic part:
+
+* a jump ``q -> d`` is dropped when ``q`` has another jump ``q -> e`` with ``L(d) ⊆ L(e)``: a strategy
+  that would take the first takes the second and moves on as before, winning at least as often;
+* a jump ``q -> d`` is added when ``L(d) ⊆ L(q)``: the language stays, a strategy may ignore the new jump,
+  and no strategy wins more often than the formula holds. States that then differ in nothing merge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._gfm import direct_simulation_tables
+from ._tables import ClassTables
+
+__all__ = ["drop_dominated_jumps", "add_covered_jumps"]
+
+
+def _simulation(t: ClassTables) -> np.ndarray:
+    """``sim[d, e]``: deterministic-part state ``e`` directly simulates ``d`` (False outside that part)."""
+    n = t.num_states
+    sink = t.sink()
+    part = np.flatnonzero(t.det)
+    index = np.full(n, -1, np.int64)
+    index[part] = np.arange(part.size)
+    sim = np.zeros((n, n), bool)
+    sim[np.ix_(part, part)] = direct_simulation_tables(
+        index[t.delta[part]], t.marks[part], np.ones(part.size, bool), None if sink is None else int(index[sink])
+    )
+    return sim
+
+
+def _with_eps(t: ClassTables, eps: list[list[int]]) -> ClassTables:
+    return ClassTables(t.alphabet, t.delta, t.marks, eps, t.det, t.initial, t.num_sets)
+
+
+def drop_dominated_jumps(t: ClassTables) -> ClassTables:
+    """Keep only the jumps of each state whose targets no other of its targets simulates (ties: the lowest id)."""
+    if not any(t.eps):
+        return t
+    sim = _simulation(t)
+    eps = []
+    for row in t.eps:
+        kept = []
+        for d in row:
+            beaten = any(e != d and sim[d, e] and (not sim[e, d] or e < d) for e in row)
+            if not beaten:
+                kept.append(d)
+        eps.append(kept)
+    return _with_eps(t, eps)
+
+
+def add_covered_jumps(t: ClassTables) -> ClassTables:
+    """Give each initial-part state a jump to every jump target whose language its own language includes.
+
+    ``L(d) ⊆ L(q)`` is the least relation that holds when the sink is ``d``, when ``q`` is in the
+    deterministic part and simulates ``d``, when a jump target of ``q`` simulates ``d``, or when it holds
+    for the successors of ``q`` and ``d`` on every letter class (a deterministic ``d`` reads each letter one
+    way, and what ``q`` accepts after a letter it accepts with that letter in front).
+    """
+    targets = sorted({d for row in t.eps for d in row})
+    if not targets:
+        return t
+    sim = _simulation(t)
+    n = t.num_states
+    covers = np.zeros((n, n), bool)  # covers[q, d]: L(d) ⊆ L(q) shown so far
+    covers[t.det] = sim[:, t.det].T
+    for q in np.flatnonzero(~t.det):
+        if t.eps[q]:
+            covers[q] = sim[:, t.eps[q]].any(1)
+    sink = t.sink()
+    if sink is not None:
+        covers[:, sink] = True
+    covers[:, ~t.det] = False
+    initial = np.flatnonzero(~t.det)
+    det = np.flatnonzero(t.det)
+    while True:
+        step = covers[t.delta[initial][:, None, :], t.delta[det][None, :, :]].all(2)
+        grown = covers[np.ix_(initial, det)] | step
+        if (grown == covers[np.ix_(initial, det)]).all():
+            break
+        covers[np.ix_(initial, det)] = grown
+    eps = [list(row) for row in t.eps]
+    for q in initial.tolist():
+        eps[q] = sorted(set(eps[q]) | {d for d in targets if covers[q, d]})
+    return _with_eps(t, eps)
