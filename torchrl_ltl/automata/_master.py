@@ -37,7 +37,7 @@ __all__ = ["from_master_theorem", "MAX_GUESS_FORMULAS", "MAX_LETTERS", "MAX_WORK
 #: Guesses are subsets of this many candidate subformulas at most (``2**n`` guesses per state).
 MAX_GUESS_FORMULAS = 8
 #: The construction reads letters one by one (no letter classes): at most this many.
-MAX_LETTERS = 256
+MAX_LETTERS = 64
 #: Successor computations (a state and a valuation of the propositions it reads) before giving up.
 MAX_WORK = 5_000
 
@@ -158,19 +158,30 @@ class _Formulas:
         return r
 
 
-def _nu_part(f: spot.formula, chosen: frozenset) -> spot.formula:
-    """``f[X]ν``: μ-subformulas outside ``chosen`` become false, those in it weak (``U`` -> ``W``, ``M`` -> ``R``)."""
+def _nu_part(f: spot.formula, chosen: frozenset, memo: dict | None = None) -> spot.formula:
+    """``f[X]ν``: μ-subformulas outside ``chosen`` become false, those in it weak (``U`` -> ``W``, ``M`` -> ``R``).
+
+    ``memo`` caches the results of one ``chosen`` by formula id.
+    """
+    i = f.id()
+    if memo is not None and i in memo:
+        return memo[i]
     kind = f.kind()
     if kind in _MU:
-        if f.id() not in chosen:
-            return _FF
-        if kind == spot.op_F:
-            return _TT
-        weak = spot.formula.W if kind == spot.op_U else spot.formula.R
-        return weak(_nu_part(f[0], chosen), _nu_part(f[1], chosen))
-    if f.is_boolean():
-        return f
-    return f.map(lambda c: _nu_part(c, chosen))
+        if i not in chosen:
+            r = _FF
+        elif kind == spot.op_F:
+            r = _TT
+        else:
+            weak = spot.formula.W if kind == spot.op_U else spot.formula.R
+            r = weak(_nu_part(f[0], chosen, memo), _nu_part(f[1], chosen, memo))
+    elif f.is_boolean():
+        r = f
+    else:
+        r = f.map(lambda c: _nu_part(c, chosen, memo))
+    if memo is not None:
+        memo[i] = r
+    return r
 
 
 def _mu_part(f: spot.formula, chosen: frozenset) -> spot.formula:
@@ -291,12 +302,13 @@ def from_master_theorem(formula: spot.formula, aps: tuple[str, ...], limit: int 
         return row
 
     jump_targets: dict[tuple[int, int], tuple | None] = {}
+    nu_memos: list[dict] = [{} for _ in guesses]
 
     def jump(f_key: int, g: int) -> tuple | None:
         """The deterministic state that guess ``g`` jumps to from initial-part formula ``f_key`` (None: false)."""
         if (f_key, g) not in jump_targets:
             chosen_mu, stays, trackers = guesses[g]
-            safety = spot.formula.And([_nu_part(algebra.rep(f_key), chosen_mu)] + stays)
+            safety = spot.formula.And([_nu_part(algebra.rep(f_key), chosen_mu, nu_memos[g])] + stays)
             jump_targets[f_key, g] = (
                 None
                 if algebra.is_false(safety)

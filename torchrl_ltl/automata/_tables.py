@@ -11,7 +11,7 @@ import numpy as np
 from ._graph import accepting_sccs, distinct_edges
 from ._omega import Alphabet
 
-__all__ = ["ClassTables", "grow", "only_sink", "reduce_tables", "SINK", "TooLarge"]
+__all__ = ["ClassTables", "grow", "merge_letter_classes", "only_sink", "reduce_tables", "SINK", "TooLarge"]
 
 #: Key of the rejecting sink in :func:`grow`; transitions to it are the missing transitions of the source.
 SINK: Hashable = ("sink",)
@@ -231,7 +231,7 @@ def _widen_deterministic_part(t: ClassTables) -> ClassTables:
     return ClassTables(t.alphabet, t.delta, t.marks, t.eps, t.det | ~reaches, t.initial, t.num_sets)
 
 
-def _merge_letter_classes(t: ClassTables) -> ClassTables:
+def merge_letter_classes(t: ClassTables) -> ClassTables:
     """Letter classes that every state reads alike (same successor, same marks) become one class."""
     columns = np.concatenate([t.delta, t.marks], 0).T
     _, first, inverse = np.unique(columns, axis=0, return_index=True, return_inverse=True)
@@ -253,7 +253,7 @@ def reduce_tables(t: ClassTables, mark_all: bool = False) -> ClassTables:
         mark_all: the source acceptance was ``t`` (every infinite run accepts): mark set 0 on every
             deterministic-part transition that avoids the sink, so that safety tasks still give reward.
     """
-    t = _merge_letter_classes(_renumber(_merge_bisimilar(_widen_deterministic_part(_trim(t)))))
+    t = _renumber(_merge_bisimilar(_widen_deterministic_part(_trim(t))))
     if mark_all:
         sink = t.sink()
         marks = np.where(t.det[:, None] & (t.delta != (-1 if sink is None else sink)), 1, 0)

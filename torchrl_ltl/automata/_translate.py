@@ -29,7 +29,7 @@ from ._semidet import (
     from_semi_deterministic_jumps,
 )
 from ._spot import read_twa
-from ._tables import ClassTables, TooLarge, only_sink, reduce_tables
+from ._tables import ClassTables, TooLarge, merge_letter_classes, only_sink, reduce_tables
 
 __all__ = ["ldgba_tables_from_twa", "ldgba_tables_from_formula"]
 
@@ -41,7 +41,11 @@ _MIN_LIMIT = 64
 _MASTER_GROWTH = 2
 #: Constructions whose results are good for MDPs by their proof (the certificate of ``_gfm`` is too weak).
 _PROVED = ("breakpoint", "master")
-_LAST_WINNER: list = []
+#: Results up to this many times the size of the best one get the jump reductions (which may reorder them).
+_SHRINK_RANGE = 2
+#: The master-theorem construction is tried when the best result so far has at least this many states: it
+#: replaces products of trackers, and on Owl's corpus it never improved a smaller automaton.
+_MASTER_FROM = 5
 
 
 def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
@@ -72,7 +76,13 @@ def _shrink(t: ClassTables) -> ClassTables:
     """Drop dominated jumps; then add covered jumps, merge what became equal and drop again (if smaller)."""
     best = t
     for step in (drop_dominated_jumps, add_covered_jumps):
-        candidate = reduce_tables(drop_dominated_jumps(reduce_tables(step(best))))
+        candidate = step(best)
+        if candidate.eps == best.eps:
+            continue
+        candidate = reduce_tables(candidate)
+        dropped = drop_dominated_jumps(candidate)
+        if dropped.eps != candidate.eps:
+            candidate = reduce_tables(dropped)
         if _rank(candidate) < _rank(best):
             best = candidate
     return best
@@ -91,7 +101,6 @@ def _best(
 ) -> ClassTables:
     """The smallest result of the constructions that fit Spot's automata (and ``extra``, built from the formula)."""
     best: ClassTables | None = None
-    best_name = None
     kept: list[tuple[str, ClassTables]] = []  # every result that passed, for the jump reductions
     capped = False  # a construction stopped at the budget's state limit
     tgba = make("GeneralizedBuchi", "deterministic")
@@ -101,11 +110,9 @@ def _best(
         for twa in ([given] if given is not None else []) + [tgba]:
             for name, build in _constructions(read_twa(twa, aps)):
                 yield name, build, twa.acc().is_t()
-        if extra is not None and (best is None or best.size() > 1):
+        if extra is not None and (best is None or best.size() >= _MASTER_FROM):
             yield "master", extra, mark_all
-        for twa in _more_candidates(make, tgba, budget):
-            if best is not None and twa.num_states() > _GROWTH * best.num_states:
-                continue  # every construction on a deterministic automaton keeps all its states
+        for twa in _more_candidates(make, tgba, budget, lambda: None if best is None else _GROWTH * best.num_states):
             for name, build in _constructions(read_twa(twa, aps)):
                 yield name, build, twa.acc().is_t()
 
@@ -124,7 +131,9 @@ def _best(
         if tables is None:
             continue
         tables = reduce_tables(tables, mark_all=safety)
-        if best is not None and tables.size() > 2 * best.size():  # shrinking rarely halves
+        if name == "master":  # built letter by letter: letters read alike become one class
+            tables = merge_letter_classes(tables)
+        if best is not None and tables.size() > _SHRINK_RANGE * best.size():
             continue
         # Breakpoint and master-theorem states are only language-equivalent, not similar, to their jump
         # targets (see their modules); the ε-jumps-from-initial-states construction is kept only when certified.
@@ -137,14 +146,13 @@ def _best(
     if best is None and capped:
         raise budget.too_many_states()
     # The jump reductions cost more than most constructions: only for the results that may still win.
-    for name, tables in sorted(kept, key=lambda nt: _rank(nt[1])):
-        if best is None or tables.size() > 2 * best.size():
+    for tables in sorted((t for _, t in kept), key=_rank):
+        if tables.size() > _SHRINK_RANGE * best.size():
             break
         if any(tables.eps):
             tables = _shrink(tables)
-        if _rank(tables) < _rank(best) or tables is best:
-            best, best_name = tables, name
-    _LAST_WINNER[:] = [best_name]
+        if _rank(tables) < _rank(best):
+            best = tables
     if budget is not None and best is not None:
         budget.check(states=best.num_states)
     # Only an automaton without any accepting run (acceptance ``f``) fits no construction.
@@ -152,25 +160,33 @@ def _best(
 
 
 def _more_candidates(
-    make: Callable[..., spot.twa_graph], tgba: spot.twa_graph, budget: Budget | None
+    make: Callable[..., spot.twa_graph],
+    tgba: spot.twa_graph,
+    budget: Budget | None,
+    max_states: Callable[[], int | None],
 ) -> Iterator[spot.twa_graph]:
-    """Spot automata to try after the deterministic-preferring TGBA (none if that one is deterministic)."""
+    """Spot's deterministic automata to try after the deterministic-preferring TGBA (none if that one is
+    deterministic), each asked for with at most ``max_states()`` states: Spot then gives up determinising
+    early (the slowest part of its translation) and the result, no longer deterministic, is not used.
+    """
     if spot.is_deterministic(tgba):
         return
-    if budget is not None:
-        budget.check()
-    generic = make("generic", "deterministic")
-    yield generic
-    if not generic.acc().is_parity()[0]:  # (Büchi and co-Büchi are parity conditions too)
+    for acceptance in ("generic", "parity"):
         if budget is not None:
             budget.check()
-        yield make("parity", "deterministic")
+        limit = max_states()
+        twa = make(acceptance, "deterministic", xargs=None if limit is None else f"det-max-states={limit}")
+        if not spot.is_deterministic(twa):
+            return  # too large; a parity automaton is never smaller than the generic one
+        yield twa
+        if twa.acc().is_parity()[0]:  # (Büchi and co-Büchi are parity conditions too)
+            return
 
 
 def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for an LTL formula."""
     return _best(
-        lambda *opts: spot.translate(formula, *opts),
+        lambda *opts, xargs=None: spot.translate(formula, *opts, "medium", xargs=xargs),
         aps,
         budget=budget,
         extra=lambda limit: from_master_theorem(formula, aps, limit),
@@ -182,4 +198,4 @@ def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Bud
     if not twa.is_existential():
         twa = spot.remove_alternation(twa)
     # The automaton as given comes first: an LDGBA written as HOA (ours, Owl's) reads back as it was.
-    return _best(lambda *opts: spot.postprocess(twa, *opts), aps, given=twa, budget=budget)
+    return _best(lambda *opts, xargs=None: spot.postprocess(twa, *opts, xargs=xargs), aps, given=twa, budget=budget)

@@ -227,9 +227,11 @@ class LDGBA:
 
         Spot's small transition-based generalized Büchi automaton (deterministic when Spot finds one) is
         used as it is when deterministic; a semi-deterministic one gets a subset-construction initial part
-        with explicit ε-jumps; otherwise it is semi-determinised by breakpoints. Spot's deterministic
-        Emerson–Lei and parity automata are tried as well, and the smallest result (after collapsing dead
-        states into one rejecting sink and merging equivalent states) is kept. The acceptance stays
+        with explicit ε-jumps; otherwise it is semi-determinised by breakpoints. The master-theorem
+        construction (the formula's own after-function, ε-jumps that guess which subformulas recur), and
+        Spot's deterministic Emerson–Lei and parity automata are tried as well, and the smallest result
+        (after collapsing dead states into one rejecting sink, merging equivalent states, dropping
+        dominated ε-jumps and adding covered ones) is kept. The acceptance stays
         generalized; acceptance ``t`` (safety) becomes one set marked on every transition that avoids the sink.
 
         Args:
