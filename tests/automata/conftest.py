@@ -65,6 +65,21 @@ def check_translation(formula: str, aut: LDGBA) -> None:
     assert good_for_mdps(aut), f"delayed jumps lose for {formula}"
 
 
+def spot_accepts(formula_aut: spot.twa_graph, aps, prefix, cycle) -> bool:
+    def letter(bits: int) -> str:
+        return " & ".join(p if bits >> i & 1 else f"!{p}" for i, p in enumerate(aps)) or "1"
+
+    text = "; ".join([letter(x) for x in prefix] + ["cycle{" + "; ".join(letter(x) for x in cycle) + "}"])
+    word = spot.parse_word(text, formula_aut.get_dict())
+    return formula_aut.intersects(word.as_automaton())
+
+
+@pytest.fixture(name="spot_accepts")
+def spot_accepts_fixture():
+    """``spot_accepts(formula_aut, aps, prefix, cycle)``: whether Spot's automaton accepts the lasso."""
+    return spot_accepts
+
+
 @pytest.fixture
 def check():
     return check_translation

@@ -116,16 +116,7 @@ def test_trivial_formulas():
     assert false.num_states == 1 and false.sink == 0 and not false.accepts([], [0])
 
 
-def spot_accepts(formula_aut: spot.twa_graph, aps, prefix, cycle) -> bool:
-    def letter(bits: int) -> str:
-        return " & ".join(p if bits >> i & 1 else f"!{p}" for i, p in enumerate(aps)) or "1"
-
-    text = "; ".join([letter(x) for x in prefix] + ["cycle{" + "; ".join(letter(x) for x in cycle) + "}"])
-    word = spot.parse_word(text, formula_aut.get_dict())
-    return formula_aut.intersects(word.as_automaton())
-
-
-def test_accepts_agrees_with_spot_on_random_lassos():
+def test_accepts_agrees_with_spot_on_random_lassos(spot_accepts):
     rng = random.Random(7)
     formulas = PAPER[:6] + DAC[::3] + RANDOM[::25]
     checked = accepted = 0
