@@ -39,7 +39,7 @@ MAX_GUESS_FORMULAS = 8
 #: The construction reads letters one by one (no letter classes): at most this many.
 MAX_LETTERS = 64
 #: Successor computations (a state and a valuation of the propositions it reads) before giving up.
-MAX_WORK = 5_000
+MAX_WORK = 1_500
 
 _MU = {spot.op_F, spot.op_U, spot.op_M}
 _NU = {spot.op_G, spot.op_R, spot.op_W}
@@ -238,6 +238,12 @@ def from_master_theorem(formula: spot.formula, aps: tuple[str, ...], limit: int 
 
     Raises:
         TooLarge: more than ``limit`` states, or more than :data:`MAX_WORK` successor computations.
+
+    Examples:
+        >>> import spot
+        >>> t = from_master_theorem(spot.formula("G((a & F b) | (c & F d))"), ("a", "b", "c", "d"))
+        >>> bool(t.det[t.initial]), len(t.eps[t.initial]) > 0
+        (False, True)
     """
     num_letters = 2 ** len(aps)
     if num_letters > MAX_LETTERS:

@@ -45,7 +45,7 @@ _PROVED = ("breakpoint", "master")
 _SHRINK_RANGE = 2
 #: The master-theorem construction is tried when the best result so far has at least this many states: it
 #: replaces products of trackers, and on Owl's corpus it never improved a smaller automaton.
-_MASTER_FROM = 5
+_MASTER_FROM = 6
 
 
 def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
