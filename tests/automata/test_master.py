@@ -10,7 +10,7 @@ import pytest
 import spot
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.automata._jumps import add_covered_jumps, drop_dominated_jumps
+from torchrl_ltl.automata._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from torchrl_ltl.automata._master import from_master_theorem
 from torchrl_ltl.automata._semidet import from_breakpoint, from_semi_deterministic, from_semi_deterministic_jumps
 from torchrl_ltl.automata._spot import formula_aps, read_twa
@@ -117,6 +117,7 @@ def reduced(construction, formula: str) -> LDGBA | None:
         return None
     tables = reduce_tables(tables)
     tables = reduce_tables(drop_dominated_jumps(reduce_tables(add_covered_jumps(drop_dominated_jumps(tables)))))
+    tables = reduce_tables(absorb_into_jump_targets(tables))
     return LDGBA._from_class_tables(tables, formula)
 
 
@@ -141,6 +142,13 @@ def test_covered_jumps_merge_initial_states():
     # added to the first (L(G b) ⊆ L(F a | FG b)) both merge. Owl: 3 states.
     aut = LDGBA.from_ltl("F a | FG b")
     assert aut.num_states - (aut.sink is not None) == 3
+
+
+def test_initial_states_absorbed_into_equivalent_jump_targets():
+    # FG a | F(a & X b): after a then b everything is accepted; the initial-part state that only waits to
+    # jump into the universal state becomes that state. Owl: 4 states.
+    aut = LDGBA.from_ltl("FG a | F(a & X b)")
+    assert aut.num_states - (aut.sink is not None) == 4
 
 
 def corpus_sample() -> list[str]:

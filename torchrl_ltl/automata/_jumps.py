@@ -5,7 +5,10 @@ Both rest on language inclusion between states, shown by direct simulation in th
 * a jump ``q -> d`` is dropped when ``q`` has another jump ``q -> e`` with ``L(d) ⊆ L(e)``: a strategy
   that would take the first takes the second and moves on as before, winning at least as often;
 * a jump ``q -> d`` is added when ``L(d) ⊆ L(q)``: the language stays, a strategy may ignore the new jump,
-  and no strategy wins more often than the formula holds. States that then differ in nothing merge.
+  and no strategy wins more often than the formula holds. States that then differ in nothing merge;
+* an initial-part state ``q`` with a jump ``q -> t`` and ``L(q) ⊆ L(t)`` (so ``L(q) = L(t)``) is replaced by
+  ``t``: from ``t``, which is deterministic, a run accepts exactly the words of ``L(q)``, as the best
+  strategy from ``q`` does.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 from ._gfm import direct_simulation_tables
 from ._tables import ClassTables
 
-__all__ = ["drop_dominated_jumps", "add_covered_jumps"]
+__all__ = ["drop_dominated_jumps", "add_covered_jumps", "absorb_into_jump_targets"]
 
 
 def _simulation(t: ClassTables) -> np.ndarray:
@@ -86,3 +89,43 @@ def add_covered_jumps(t: ClassTables) -> ClassTables:
     for q in initial.tolist():
         eps[q] = sorted(set(eps[q]) | {d for d in targets if covers[q, d]})
     return _with_eps(t, eps)
+
+
+def absorb_into_jump_targets(t: ClassTables) -> ClassTables:
+    """Replace every initial-part state by a jump target of its own that accepts all it accepts.
+
+    ``L(q) ⊆ L(e)`` for deterministic ``e`` is the greatest relation such that every jump target of ``q`` is
+    simulated by ``e`` and the relation holds again for the successors of ``q`` and ``e`` on every letter
+    class (for ``q`` in the deterministic part: ``e`` simulates ``q``). A run of ``q`` accepts only after a
+    jump, so it is shadowed by ``e`` until then and dominated after it.
+    """
+    initial = np.flatnonzero(~t.det)
+    if not any(t.eps[q] for q in initial):
+        return t
+    sim = _simulation(t)
+    n = t.num_states
+    below = sim.copy()  # below[x, e]: L(x) ⊆ L(e) shown (rows: any state; columns: deterministic states)
+    sink = t.sink()
+    if sink is not None:
+        below[sink, t.det] = True
+    det = np.flatnonzero(t.det)
+    for q in initial:
+        row = np.ones(n, bool)
+        for e in t.eps[q]:
+            row &= sim[e]
+        below[q] = row & t.det
+    while True:
+        step = below[t.delta[initial][:, None, :], t.delta[det][None, :, :]].all(2)
+        kept = below[np.ix_(initial, det)] & step
+        if (kept == below[np.ix_(initial, det)]).all():
+            break
+        below[np.ix_(initial, det)] = kept
+    target = np.arange(n)
+    for q in initial.tolist():
+        fits = [e for e in t.eps[q] if below[q, e]]
+        if fits:
+            target[q] = fits[0]
+    if (target == np.arange(n)).all():
+        return t
+    eps = [list(row) for row in t.eps]
+    return ClassTables(t.alphabet, target[t.delta], t.marks, eps, t.det, int(target[t.initial]), t.num_sets)

@@ -17,7 +17,7 @@ import spot
 
 from ._budget import Budget
 from ._gfm import gfm_certificate
-from ._jumps import add_covered_jumps, drop_dominated_jumps
+from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
 from ._omega import OmegaAutomaton
 from ._semidet import (
@@ -73,11 +73,12 @@ def _rank(t: ClassTables) -> tuple[int, int, int]:
 
 
 def _shrink(t: ClassTables) -> ClassTables:
-    """Drop dominated jumps; then add covered jumps, merge what became equal and drop again (if smaller)."""
+    """Drop dominated jumps; add covered jumps, merge what became equal and drop again; absorb initial-part
+    states into equivalent jump targets (each step kept if smaller)."""
     best = t
-    for step in (drop_dominated_jumps, add_covered_jumps):
+    for step in (drop_dominated_jumps, add_covered_jumps, absorb_into_jump_targets):
         candidate = step(best)
-        if candidate.eps == best.eps:
+        if candidate is best or (candidate.delta is best.delta and candidate.eps == best.eps):
             continue
         candidate = reduce_tables(candidate)
         dropped = drop_dominated_jumps(candidate)
