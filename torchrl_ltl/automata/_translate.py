@@ -3,10 +3,13 @@
 Order of the attempts: Spot's transition-based generalized Büchi automaton with a preference for
 determinism. Deterministic: done, no ε-jumps. Semi-deterministic: ε-jumps straight from its initial states
 (kept when certified good for MDPs) and the subset construction. Otherwise: breakpoint semi-determinisation.
-Then Spot's deterministic Emerson–Lei and parity automata (an ε-jump per winning disjunct). Spot's smallest
-(nondeterministic) generalized Büchi automaton never gave a smaller result on Owl's corpus and costs one
-more translation, so it is not tried. Each result is trimmed and merged; a construction stops early once it
-is far larger than the best so far.
+Then, for formulas, the master-theorem construction (:mod:`._master`) when the best so far is a product of
+trackers; then Spot's deterministic Emerson–Lei and parity automata (an ε-jump per winning disjunct), with
+Spot told to give up determinising beyond the size that could still win. Spot translates at its ``medium``
+level (on Owl's corpus as small as ``high`` in total, and faster). Spot's smallest (nondeterministic)
+generalized Büchi automaton never gave a smaller result on Owl's corpus and costs one more translation, so
+it is not tried. Each result is trimmed and merged; a construction stops early once it is far larger than
+the best so far; the results that may still win get the ε-jump reductions of :mod:`._jumps`.
 """
 
 from __future__ import annotations
