@@ -11,7 +11,7 @@ import numpy as np
 from ._graph import accepting_sccs, distinct_edges
 from ._omega import Alphabet
 
-__all__ = ["ClassTables", "grow", "only_sink", "reduce_tables", "SINK", "TooLarge"]
+__all__ = ["ClassTables", "grow", "merge_letter_classes", "only_sink", "reduce_tables", "SINK", "TooLarge"]
 
 #: Key of the rejecting sink in :func:`grow`; transitions to it are the missing transitions of the source.
 SINK: Hashable = ("sink",)
@@ -229,6 +229,20 @@ def _widen_deterministic_part(t: ClassTables) -> ClassTables:
                 reaches[q] = True
                 todo.append(q)
     return ClassTables(t.alphabet, t.delta, t.marks, t.eps, t.det | ~reaches, t.initial, t.num_sets)
+
+
+def merge_letter_classes(t: ClassTables) -> ClassTables:
+    """Letter classes that every state reads alike (same successor, same marks) become one class."""
+    columns = np.concatenate([t.delta, t.marks], 0).T
+    _, first, inverse = np.unique(columns, axis=0, return_index=True, return_inverse=True)
+    if first.size == columns.shape[0]:
+        return t
+    rank = np.empty(first.size, np.int64)
+    rank[np.argsort(first)] = np.arange(first.size)
+    keep = np.sort(first)
+    old_to_new = rank[inverse.ravel()]
+    alphabet = Alphabet(t.alphabet.aps, old_to_new[t.alphabet.letter_class], t.alphabet.representative[keep])
+    return ClassTables(alphabet, t.delta[:, keep], t.marks[:, keep], t.eps, t.det, t.initial, t.num_sets)
 
 
 def reduce_tables(t: ClassTables, mark_all: bool = False) -> ClassTables:

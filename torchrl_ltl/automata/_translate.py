@@ -3,10 +3,13 @@
 Order of the attempts: Spot's transition-based generalized Büchi automaton with a preference for
 determinism. Deterministic: done, no ε-jumps. Semi-deterministic: ε-jumps straight from its initial states
 (kept when certified good for MDPs) and the subset construction. Otherwise: breakpoint semi-determinisation.
-Then Spot's deterministic Emerson–Lei and parity automata (an ε-jump per winning disjunct). Spot's smallest
-(nondeterministic) generalized Büchi automaton never gave a smaller result on Owl's corpus and costs one
-more translation, so it is not tried. Each result is trimmed and merged; a construction stops early once it
-is far larger than the best so far.
+Then, for formulas, the master-theorem construction (:mod:`._master`) when the best so far is a product of
+trackers; then Spot's deterministic Emerson–Lei and parity automata (an ε-jump per winning disjunct), with
+Spot told to give up determinising beyond the size that could still win. Spot translates at its ``medium``
+level (on Owl's corpus as small as ``high`` in total, and faster). Spot's smallest (nondeterministic)
+generalized Büchi automaton never gave a smaller result on Owl's corpus and costs one more translation, so
+it is not tried. Each result is trimmed and merged; a construction stops early once it is far larger than
+the best so far; the results that may still win get the ε-jump reductions of :mod:`._jumps`.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ import spot
 
 from ._budget import Budget
 from ._gfm import gfm_certificate
+from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
+from ._master import from_master_theorem
 from ._omega import OmegaAutomaton
 from ._semidet import (
     deterministic_part,
@@ -27,7 +32,7 @@ from ._semidet import (
     from_semi_deterministic_jumps,
 )
 from ._spot import read_twa
-from ._tables import ClassTables, TooLarge, only_sink, reduce_tables
+from ._tables import ClassTables, TooLarge, merge_letter_classes, only_sink, reduce_tables
 
 __all__ = ["ldgba_tables_from_twa", "ldgba_tables_from_formula"]
 
@@ -35,6 +40,15 @@ __all__ = ["ldgba_tables_from_twa", "ldgba_tables_from_formula"]
 #: rarely shrinks an automaton by more).
 _GROWTH = 4
 _MIN_LIMIT = 64
+#: The master-theorem construction reads letters one at a time, so it is held to a tighter limit.
+_MASTER_GROWTH = 2
+#: Constructions whose results are good for MDPs by their proof (the certificate of ``_gfm`` is too weak).
+_PROVED = ("breakpoint", "master")
+#: Results up to this many times the size of the best one get the jump reductions (which may reorder them).
+_SHRINK_RANGE = 2
+#: The master-theorem construction is tried when the best result so far has at least this many states: it
+#: replaces products of trackers, and on Owl's corpus it never improved a smaller automaton.
+_MASTER_FROM = 6
 
 
 def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
@@ -61,6 +75,23 @@ def _rank(t: ClassTables) -> tuple[int, int, int]:
     return (t.size(), sum(len(e) for e in t.eps), t.num_sets)
 
 
+def _shrink(t: ClassTables) -> ClassTables:
+    """Drop dominated jumps; add covered jumps, merge what became equal and drop again; absorb initial-part
+    states into equivalent jump targets (each step kept if smaller)."""
+    best = t
+    for step in (drop_dominated_jumps, add_covered_jumps, absorb_into_jump_targets):
+        candidate = step(best)
+        if candidate is best or (candidate.delta is best.delta and candidate.eps == best.eps):
+            continue
+        candidate = reduce_tables(candidate)
+        dropped = drop_dominated_jumps(candidate)
+        if dropped.eps != candidate.eps:
+            candidate = reduce_tables(dropped)
+        if _rank(candidate) < _rank(best):
+            best = candidate
+    return best
+
+
 def _certified(t: ClassTables) -> bool:
     return gfm_certificate(t.delta, t.marks, t.eps, t.det, t.initial, t.sink())
 
@@ -70,64 +101,100 @@ def _best(
     aps: tuple[str, ...],
     given: spot.twa_graph | None = None,
     budget: Budget | None = None,
+    extra: Callable[[int | None], ClassTables | None] | None = None,
 ) -> ClassTables:
+    """The smallest result of the constructions that fit Spot's automata (and ``extra``, built from the formula)."""
     best: ClassTables | None = None
+    kept: list[tuple[str, ClassTables]] = []  # every result that passed, for the jump reductions
     capped = False  # a construction stopped at the budget's state limit
     tgba = make("GeneralizedBuchi", "deterministic")
-    attempts = ([given] if given is not None else []) + [tgba] + list(_more_candidates(make, tgba, budget))
-    for twa in attempts:
+    mark_all = tgba.acc().is_t()
+
+    def attempts() -> Iterator[tuple[str, Callable[[int | None], ClassTables | None], bool]]:
+        for twa in ([given] if given is not None else []) + [tgba]:
+            for name, build in _constructions(read_twa(twa, aps)):
+                yield name, build, twa.acc().is_t()
+        if extra is not None and (best is None or best.size() >= _MASTER_FROM):
+            yield "master", extra, mark_all
+        for twa in _more_candidates(make, tgba, budget, lambda: None if best is None else _GROWTH * best.num_states):
+            for name, build in _constructions(read_twa(twa, aps)):
+                yield name, build, twa.acc().is_t()
+
+    for name, build, safety in attempts():
+        growth = _MASTER_GROWTH if name == "master" else _GROWTH
+        limit = None if best is None else max(_MIN_LIMIT, growth * best.num_states)
         if budget is not None:
             budget.check(states=None if best is None else best.num_states)
-        aut = read_twa(twa, aps)
-        for name, build in _constructions(aut):
-            limit = None if best is None else max(_MIN_LIMIT, _GROWTH * best.num_states)
-            if budget is not None:
-                budget.check()
-                capped_here = limit is None or limit > budget.max_states
-                limit = budget.max_states if capped_here else limit
-            try:
-                tables = build(limit)
-            except TooLarge:
-                capped = capped or (budget is not None and capped_here)
-                continue
-            if tables is None:
-                continue
-            tables = reduce_tables(tables, mark_all=twa.acc().is_t())
-            if best is not None and _rank(tables) >= _rank(best):
-                continue
-            # Breakpoint states are only language-equivalent, not similar, to their jump targets (see
-            # from_breakpoint); the ε-jumps-from-initial-states construction is kept only when certified.
-            if name == "breakpoint" or _certified(tables):
+            capped_here = limit is None or limit > budget.max_states
+            limit = budget.max_states if capped_here else limit
+        try:
+            tables = build(limit)
+        except TooLarge:
+            capped = capped or (budget is not None and capped_here)
+            continue
+        if tables is None:
+            continue
+        tables = reduce_tables(tables, mark_all=safety)
+        if name == "master":  # built letter by letter: letters read alike become one class
+            tables = merge_letter_classes(tables)
+        if best is not None and tables.size() > _SHRINK_RANGE * best.size():
+            continue
+        # Breakpoint and master-theorem states are only language-equivalent, not similar, to their jump
+        # targets (see their modules); the ε-jumps-from-initial-states construction is kept only when certified.
+        if name in _PROVED or _certified(tables):
+            kept.append((name, tables))
+            if best is None or _rank(tables) < _rank(best):
                 best = tables
-            else:
-                assert name == "jumps", f"the {name} construction failed its good-for-MDPs check"
+        else:
+            assert name == "jumps", f"the {name} construction failed its good-for-MDPs check"
     if best is None and capped:
         raise budget.too_many_states()
+    # The jump reductions cost more than most constructions: only for the results that may still win.
+    for tables in sorted((t for _, t in kept), key=_rank):
+        if tables.size() > _SHRINK_RANGE * best.size():
+            break
+        if any(tables.eps):
+            tables = _shrink(tables)
+        if _rank(tables) < _rank(best):
+            best = tables
     if budget is not None and best is not None:
         budget.check(states=best.num_states)
     # Only an automaton without any accepting run (acceptance ``f``) fits no construction.
-    return best if best is not None else only_sink(aut.alphabet, 1)
+    return best if best is not None else only_sink(read_twa(tgba, aps).alphabet, 1)
 
 
 def _more_candidates(
-    make: Callable[..., spot.twa_graph], tgba: spot.twa_graph, budget: Budget | None
+    make: Callable[..., spot.twa_graph],
+    tgba: spot.twa_graph,
+    budget: Budget | None,
+    max_states: Callable[[], int | None],
 ) -> Iterator[spot.twa_graph]:
-    """Spot automata to try after the deterministic-preferring TGBA (none if that one is deterministic)."""
+    """Spot's deterministic automata to try after the deterministic-preferring TGBA (none if that one is
+    deterministic), each asked for with at most ``max_states()`` states: Spot then gives up determinising
+    early (the slowest part of its translation) and the result, no longer deterministic, is not used.
+    """
     if spot.is_deterministic(tgba):
         return
-    if budget is not None:
-        budget.check()
-    generic = make("generic", "deterministic")
-    yield generic
-    if not generic.acc().is_parity()[0]:  # (Büchi and co-Büchi are parity conditions too)
+    for acceptance in ("generic", "parity"):
         if budget is not None:
             budget.check()
-        yield make("parity", "deterministic")
+        limit = max_states()
+        twa = make(acceptance, "deterministic", xargs=None if limit is None else f"det-max-states={limit}")
+        if not spot.is_deterministic(twa):
+            return  # too large; a parity automaton is never smaller than the generic one
+        yield twa
+        if twa.acc().is_parity()[0]:  # (Büchi and co-Büchi are parity conditions too)
+            return
 
 
 def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for an LTL formula."""
-    return _best(lambda *opts: spot.translate(formula, *opts), aps, budget=budget)
+    return _best(
+        lambda *opts, xargs=None: spot.translate(formula, *opts, "medium", xargs=xargs),
+        aps,
+        budget=budget,
+        extra=lambda limit: from_master_theorem(formula, aps, limit),
+    )
 
 
 def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
@@ -135,4 +202,4 @@ def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Bud
     if not twa.is_existential():
         twa = spot.remove_alternation(twa)
     # The automaton as given comes first: an LDGBA written as HOA (ours, Owl's) reads back as it was.
-    return _best(lambda *opts: spot.postprocess(twa, *opts), aps, given=twa, budget=budget)
+    return _best(lambda *opts, xargs=None: spot.postprocess(twa, *opts, xargs=xargs), aps, given=twa, budget=budget)
