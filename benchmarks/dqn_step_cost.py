@@ -108,8 +108,10 @@ def compare(config: DQNConfig, args: argparse.Namespace) -> None:
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=True)
     mine, base = float(np.median(ours)), float(np.median(theirs))
-    print(f"\none update on one thread, median of {args.rounds} rounds: {mine:.1f} ms; {args.baseline}: {base:.1f} ms "
-          f"(its own config's batch); ratio {mine / base:.2f}")
+    print(
+        f"\none update on one thread, median of {args.rounds} rounds: {mine:.1f} ms; {args.baseline}: {base:.1f} ms "
+        f"(its own config's batch); ratio {mine / base:.2f}"
+    )
 
 
 def main() -> None:

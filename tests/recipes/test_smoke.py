@@ -69,7 +69,6 @@ def test_evaluation_episodes_may_outlast_training_episodes(recipe, make_cfg):
     assert 8 <= metrics["episodes"] <= 16
 
 
-
 class _Weights(torch.nn.Module):
     """Receives the state dict that ``load_best_policy`` loads."""
 
