@@ -35,9 +35,11 @@ def test_command_gives_what_the_file_does_not(results_table):
     metrics = json.loads((RESULTS / "task2_static_q" / "seed0" / "metrics.json").read_text())
     assert results_table.command(metrics) == "`python recipes/dqn.py --config-name task2_static_q seed=<k>`"
     shorter = copy.deepcopy(metrics)
-    shorter["config"]["collector"]["total_frames"] = 1_500_000  # annealed over 600,000 frames, not 20 % of 1.5 M
+    shorter["config"]["collector"]["total_frames"] = 1_500_000  # ε still annealed over the file's 100,000 frames
+    assert results_table.command(shorter).endswith("collector.total_frames=1_500_000`")
+    shorter["config"]["exploration"]["annealing_frames"] = None  # over 20 % of the run: counted by its effect
     assert results_table.command(shorter).endswith(
-        "collector.total_frames=1_500_000 exploration.annealing_frames=600_000`"
+        "collector.total_frames=1_500_000 exploration.annealing_frames=300_000`"
     )
     shorter["config"]["optim"]["lr"] = 0.01
     shorter["config"]["logger"]["backend"] = "none"  # how a run logs does not change what it learns
