@@ -3,24 +3,18 @@
 from __future__ import annotations
 
 import copy
-import importlib
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+from .conftest import BENCHMARKS, import_benchmark
+
 RESULTS = BENCHMARKS.parent / "results" / "dqn"
 
 
 @pytest.fixture(scope="module")
 def results_table():
-    sys.path.insert(0, str(BENCHMARKS))  # the script's folder, as when it is run
-    try:
-        yield importlib.import_module("results_table")
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+    return import_benchmark("results_table")
 
 
 def test_every_kept_run_gets_a_row(results_table):

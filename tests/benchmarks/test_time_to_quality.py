@@ -2,22 +2,14 @@
 
 from __future__ import annotations
 
-import importlib
-import sys
-from pathlib import Path
-
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+from .conftest import import_benchmark
 
 
 @pytest.fixture(scope="module")
 def ttq():
-    sys.path.insert(0, str(BENCHMARKS))  # the script's folder, as when it is run
-    try:
-        yield importlib.import_module("time_to_quality")
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+    return import_benchmark("time_to_quality")
 
 
 def _metrics(seed: int, ratios: list[float], final: float) -> dict:
