@@ -11,7 +11,7 @@ import spot
 
 from torchrl_ltl.automata import LDGBA
 from torchrl_ltl.automata._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
-from torchrl_ltl.automata._master import from_master_theorem
+from torchrl_ltl.automata._master import MAX_DEPTH, _depth, from_master_theorem
 from torchrl_ltl.automata._semidet import from_breakpoint, from_semi_deterministic, from_semi_deterministic_jumps
 from torchrl_ltl.automata._spot import formula_aps, read_twa
 from torchrl_ltl.automata._tables import TooLarge, merge_letter_classes, reduce_tables
@@ -165,3 +165,11 @@ SAMPLE = corpus_sample()
 def test_owl_corpus_sample(chunk, check_any):
     for formula in SAMPLE[chunk::4]:
         check_any(formula, LDGBA.from_ltl(formula))
+
+
+def test_formulas_nested_too_deep_are_left_to_the_other_constructions():
+    # The construction recurses over the formula: a 5,000-deep X chain would exhaust Python's stack.
+    assert _depth(spot.formula("G(a & F b)")) == 4
+    deep = spot.formula("X" * (MAX_DEPTH + 1) + " a")
+    assert _depth(deep) == MAX_DEPTH + 2 and from_master_theorem(deep, ("a",)) is None
+    assert from_master_theorem(spot.formula("X" * (MAX_DEPTH - 2) + " a"), ("a",)) is not None

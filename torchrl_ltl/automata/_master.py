@@ -40,6 +40,8 @@ MAX_GUESS_FORMULAS = 8
 MAX_LETTERS = 64
 #: Successor computations (a state and a valuation of the propositions it reads) before giving up.
 MAX_WORK = 1_500
+#: Formulas nested deeper than this are left to the other constructions: this one recurses over the formula.
+MAX_DEPTH = 200
 
 _MU = {spot.op_F, spot.op_U, spot.op_M}
 _NU = {spot.op_G, spot.op_R, spot.op_W}
@@ -229,12 +231,28 @@ def _ltl_nnf(formula: spot.formula) -> spot.formula:
     return spot.negative_normal_form(spot.unabbreviate(formula, "ei^"))
 
 
+def _depth(formula: spot.formula) -> int:
+    """The nesting depth of ``formula``, without recursion (shared subformulas are visited once)."""
+    depth: dict[int, int] = {}
+    stack = [formula]
+    while stack:
+        f = stack[-1]
+        children = [c for c in f if c.id() not in depth]
+        if children:
+            stack.extend(children)
+            continue
+        stack.pop()
+        depth[f.id()] = 1 + max((depth[c.id()] for c in f), default=0)
+    return depth[formula.id()]
+
+
 def from_master_theorem(formula: spot.formula, aps: tuple[str, ...], limit: int | None = None) -> ClassTables | None:
     """The master-theorem LDGBA of ``formula`` over the letters of ``aps``.
 
     Returns:
         The tables, or None when the construction does not apply: more than :data:`MAX_LETTERS` letters,
-        more than :data:`MAX_GUESS_FORMULAS` subformulas to guess about, or operators outside LTL.
+        more than :data:`MAX_GUESS_FORMULAS` subformulas to guess about, a formula nested deeper than
+        :data:`MAX_DEPTH`, or operators outside LTL.
 
     Raises:
         TooLarge: more than ``limit`` states, or more than :data:`MAX_WORK` successor computations.
@@ -246,7 +264,7 @@ def from_master_theorem(formula: spot.formula, aps: tuple[str, ...], limit: int 
         (False, True)
     """
     num_letters = 2 ** len(aps)
-    if num_letters > MAX_LETTERS:
+    if num_letters > MAX_LETTERS or _depth(formula) > MAX_DEPTH:
         return None
     phi = _ltl_nnf(formula)
     found = _candidates(phi)
