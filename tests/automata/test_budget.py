@@ -47,8 +47,10 @@ def test_bad_budget(kwargs, match):
 
 
 def test_ctrl_c_stops_a_long_translation():
+    # A shell's background job starts with SIGINT ignored, and Python then installs no Ctrl-C handler: restore it.
     script = f"""
-import sys
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from torchrl_ltl.automata import LDGBA
 print("translating", flush=True)
 try:
