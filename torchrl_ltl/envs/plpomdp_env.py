@@ -9,6 +9,7 @@ from torchrl.envs import EnvBase
 
 from .._checks import check_device, check_seed
 from ..errors import ConfigError
+from ._row_state import RowStateMixin
 from ._sampling import WorldSampler
 from .plpomdp import PLPOMDP
 
@@ -24,7 +25,7 @@ class _Rows:
         self.state, self.observation, self.label, self.steps = state, observation, label, steps
 
 
-class PLPOMDPEnv(EnvBase):
+class PLPOMDPEnv(RowStateMixin, EnvBase):
     """``num_envs`` independent copies of a :class:`~torchrl_ltl.envs.PLPOMDP`, stepped by one tensor op each.
 
     Per step and row: ``s' ~ T(s, a, ·)``, ``o ~ Ω(s', ·)`` (or ``Ω(s', a, ·)``), ``label ~ P_L(s', ·)``.
@@ -229,24 +230,6 @@ class PLPOMDPEnv(EnvBase):
             steps = torch.where(reset, steps, rows.steps)
         rows.state, rows.observation, rows.label, rows.steps = state, observation, label, steps
         return self._output(None)
-
-    # --- state beyond the tensordict: each row's world state and the generator, for exact resumes ---------
-    def get_extra_state(self) -> dict:
-        """What ``state_dict()`` carries beyond parameters: every row's world state and the generator's state."""
-        return {"rows": {name: getattr(self._rows, name).clone() for name in self._rows.__slots__},
-                "rng": self._rng.get_state()}  # fmt: skip
-
-    def set_extra_state(self, state: dict) -> None:
-        rows = state["rows"]
-        expected = self._rows.__slots__
-        if set(rows) != set(expected) or rows[expected[0]].shape[0] != self.batch_size[0]:
-            raise ConfigError(
-                f"PLPOMDPEnv: the saved state has {rows[next(iter(rows))].shape[0]} envs, fields {sorted(rows)}; "
-                f"this env has {self.batch_size[0]}, fields {sorted(expected)}."
-            )
-        for name, value in rows.items():
-            setattr(self._rows, name, value.to(self.device).clone())
-        self._rng.set_state(state["rng"])
 
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "PLPOMDPEnv")

@@ -9,6 +9,7 @@ from torchrl.envs import EnvBase
 
 from .._checks import check_device, check_seed
 from ..errors import ConfigError, ShapeError
+from ._row_state import RowStateMixin
 from ._sampling import CategoricalTable
 from ._warehouse_rules import BOX_STATUSES, box_step, resolve_moves
 from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse
@@ -28,7 +29,7 @@ class _Rows:
         self.cells, self.observation, self.label, self.box, self.steps = cells, observation, label, box, steps
 
 
-class WarehouseEnv(EnvBase):
+class WarehouseEnv(RowStateMixin, EnvBase):
     """``num_envs`` copies of the two-agent :class:`~torchrl_ltl.envs.Warehouse`, stepped by one tensor op each.
 
     Per step and row: each agent's move is sampled from its grid-world motion noise on the empty map
@@ -287,24 +288,6 @@ class WarehouseEnv(EnvBase):
             steps = torch.where(reset, steps, rows.steps)
         rows.cells, rows.observation, rows.label, rows.box, rows.steps = cells.clone(), observation, label, box, steps
         return self._output(None)
-
-    # --- state beyond the tensordict: each row's world state and the generator, for exact resumes ---------
-    def get_extra_state(self) -> dict:
-        """What ``state_dict()`` carries beyond parameters: every row's world state and the generator's state."""
-        return {"rows": {name: getattr(self._rows, name).clone() for name in self._rows.__slots__},
-                "rng": self._rng.get_state()}  # fmt: skip
-
-    def set_extra_state(self, state: dict) -> None:
-        rows = state["rows"]
-        expected = self._rows.__slots__
-        if set(rows) != set(expected) or rows[expected[0]].shape[0] != self.batch_size[0]:
-            raise ConfigError(
-                f"WarehouseEnv: the saved state has {rows[next(iter(rows))].shape[0]} envs, fields {sorted(rows)}; "
-                f"this env has {self.batch_size[0]}, fields {sorted(expected)}."
-            )
-        for name, value in rows.items():
-            setattr(self._rows, name, value.to(self.device).clone())
-        self._rng.set_state(state["rng"])
 
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "WarehouseEnv")

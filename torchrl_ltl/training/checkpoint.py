@@ -100,12 +100,11 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
         np.savez_compressed(path / self.data_file, **arrays)
         # The steps an n-step transform holds back until the next ones arrive are part of the buffer's state:
         # without them a resumed run would store different rows than the uninterrupted one.
-        held = [transform._buffer for transform in _multi_steps(component)]
-        held_arrays = {f"{i}/{key}": value for i, td in enumerate(held) if td is not None for key, value in
-                       _arrays(td)[0].items()}  # fmt: skip
+        held = [None if t._buffer is None else (t._buffer, *_arrays(t._buffer)) for t in _multi_steps(component)]
+        held_arrays = {f"{i}/{key}": value for i, h in enumerate(held) if h is not None for key, value in h[1].items()}
         np.savez_compressed(path / self.held_file, **held_arrays)
         state = {"writer": component.writer.state_dict(), "filled": filled, "nested": nested,
-                 "held": [None if td is None else (list(td.batch_size), _arrays(td)[1]) for td in held]}  # fmt: skip
+                 "held": [None if h is None else (list(h[0].batch_size), h[2]) for h in held]}  # fmt: skip
         torch.save(state, path / self.state_file)
 
     def load(self, component: ReplayBuffer, path: Path, *, map_location, tensor_load_kwargs, args, kwargs) -> None:
