@@ -1,10 +1,30 @@
-"""Scoring learned policies: the exact oracles of the fully observable products (one agent, the warehouse's two)."""
+"""Scoring learned policies: the exact oracles of the fully observable products (one agent, the warehouse's two),
+and the bounds of what an agent seeing only observations and its automaton state can reach."""
 
 from __future__ import annotations
 
 from .agents_rollout import evaluate_agents
+from .belief import MAX_PRODUCT_STATES, BeliefFilter
+from .belief_policy import BeliefPolicy
+from .belief_value import BeliefValue
 from .joint_oracle import JointOracle, JointOraclePolicy
 from .oracle import Oracle, OraclePolicy
+from .pomdp_bounds import collect_beliefs, fast_informed_bound, point_based_lower_bound, qmdp_bound
 from .rollout import evaluate
 
-__all__ = ["JointOracle", "JointOraclePolicy", "Oracle", "OraclePolicy", "evaluate", "evaluate_agents"]
+__all__ = [
+    "MAX_PRODUCT_STATES",
+    "BeliefFilter",
+    "BeliefPolicy",
+    "BeliefValue",
+    "JointOracle",
+    "JointOraclePolicy",
+    "Oracle",
+    "OraclePolicy",
+    "collect_beliefs",
+    "evaluate",
+    "evaluate_agents",
+    "fast_informed_bound",
+    "point_based_lower_bound",
+    "qmdp_bound",
+]

@@ -1,0 +1,357 @@
+"""Bounds on what an agent seeing observations and its automaton state can reach: QMDP, fast informed bound, PBVI.
+
+The product POMDP (world × LDGBA, see :class:`BeliefFilter`) has its automaton state observed, so it is a
+mixed-observability POMDP: every value is a set of vectors over world states per automaton state
+(:class:`BeliefValue`). Upper bounds: QMDP (the fully observable product's Q-values read at the belief) and
+the tighter fast informed bound (Hauskrecht 2000), which lets each move see its next observation. Lower
+bound: point-based value iteration (Pineau et al. 2003) over beliefs met by rollouts; every vector is the
+discounted value of a conditional plan, so the lower bound holds after any number of sweeps. All values
+are discounted (``gamma``), the learner's training objective; the learner's score (undiscounted return over
+a finite episode) is measured by running the bounds' policies (:class:`BeliefPolicy`).
+"""
+
+from __future__ import annotations
+
+import torch
+from tqdm import tqdm
+
+from ..defaults import DEFAULT_GAMMA
+from ..errors import ConfigError
+from .belief import BeliefFilter
+from .belief_value import BeliefValue
+from .oracle import Oracle
+
+__all__ = ["collect_beliefs", "fast_informed_bound", "point_based_lower_bound", "qmdp_bound"]
+
+
+def _check_gamma(gamma: object, owner: str) -> float:
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.0 < gamma < 1.0:
+        raise ConfigError(f"{owner}: gamma={gamma!r} must lie strictly between 0 and 1.")
+    return float(gamma)
+
+
+def _check_count(name: str, value: object, owner: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{owner}: {name}={value!r} must be an integer >= 1.")
+    return value
+
+
+def qmdp_bound(belief: BeliefFilter, gamma: float = DEFAULT_GAMMA, *, oracle: Oracle | None = None) -> BeliefValue:
+    """QMDP: ``V(b, z) = max_a sum_s b(s) Q*(s, z, a)`` with the fully observable product's ``Q*``.
+
+    An upper bound on the POMDP's optimal value at every belief (it assumes the state is revealed after one
+    step). ``oracle`` reuses an :class:`Oracle` of the same world, task and reward.
+
+    Examples:
+        >>> from torchrl_ltl.envs import office_model
+        >>> belief = BeliefFilter(office_model("one_direction"), "GF(Print & F(a | c)) & G !S")
+        >>> qmdp = qmdp_bound(belief, 0.9)
+        >>> oracle = Oracle(belief.model, belief.ldgba, gamma=0.9)
+        >>> qmdp.initial_value(belief) <= oracle.initial_value() + 1e-4  # value iteration stops at 1e-6
+        True
+    """
+    gamma = _check_gamma(gamma, "qmdp_bound")
+    if oracle is None:
+        oracle = Oracle(
+            belief.model,
+            belief.ldgba,
+            gamma=gamma,
+            reward=belief.reward,
+            reward_mode=belief.reward_mode,
+            terminate_on_sink=belief.terminate_on_sink,
+        )
+    elif abs(oracle.gamma - gamma) > 0 or oracle.tables.num_states != belief.num_z:
+        raise ConfigError(
+            f"qmdp_bound: the oracle has gamma={oracle.gamma} and Z={oracle.tables.num_states}, the bound "
+            f"gamma={gamma} and Z={belief.num_z}; build both for the same product."
+        )
+    return BeliefValue.from_q_vectors(oracle.q_values(), belief, gamma)
+
+
+class _Sparse:
+    """The product's tables in the sparse shapes the solvers gather from (few successors, observations, z')."""
+
+    def __init__(self, belief: BeliefFilter) -> None:
+        T, obs, step = belief.transitions, belief.observations, belief.z_step
+        self.succ_p, self.succ = T.topk(int((T > 0).sum(-1).max()), dim=-1)  # [S, A, M]
+        self.obs_p, self.obs = obs.topk(int((obs > 0).sum(-1).max()), dim=-1)  # [S, A, W]
+        reach = step.sum(1) > 0  # [Z, Z']
+        width = int(reach.sum(1).max())
+        #: long [Z, K]: the automaton states reachable in one move from z (padded with the first one).
+        self.reach = reach.to(torch.int8).topk(width, dim=1).indices
+        #: float64 [Z, S, K]: P(reach[z, k] | z, s').
+        self.step = step.gather(2, self.reach[:, None, :].expand(-1, belief.num_states, -1))
+        self.step = torch.where(reach.gather(1, self.reach)[:, None, :], self.step, torch.zeros_like(self.step))
+
+
+def fast_informed_bound(
+    belief: BeliefFilter,
+    gamma: float = DEFAULT_GAMMA,
+    *,
+    tol: float = 1e-4,
+    max_iter: int = 5_000,
+    progress: bool = False,
+) -> tuple[BeliefValue, dict[str, float]]:
+    """The fast informed bound: one vector per ``(z, a)``, each move seeing its next observation.
+
+    ``α_{z,a}(s) = r(s, z, a) + γ sum_{o, z'} max_{a'} sum_{s'} T(s, a, s') Ω(s', o) P(z' | z, s') α_{z', a'}(s')``
+    (the episode ends after entering the sink when ``terminate_on_sink``); an ε-jump sees nothing new:
+    ``α_{z, A+e}(s) = γ max_{a'} α_{eps[z, e], a'}(s)``. Iterated from the QMDP vectors, which bound it from
+    above, so every sweep is itself an upper bound; it stops when the largest change is below ``tol``.
+
+    Returns:
+        ``(value, info)``: the bound and ``{"iterations", "residual"}``.
+
+    Examples:
+        >>> from torchrl_ltl.envs import office_model
+        >>> belief = BeliefFilter(office_model("one_direction"), "GF(Print & F(a | c)) & G !S")
+        >>> fib, info = fast_informed_bound(belief, 0.9)
+        >>> fib.initial_value(belief) <= qmdp_bound(belief, 0.9).initial_value(belief) + 1e-9
+        True
+    """
+    gamma = _check_gamma(gamma, "fast_informed_bound")
+    max_iter = _check_count("max_iter", max_iter, "fast_informed_bound")
+    if not tol > 0:
+        raise ConfigError(f"fast_informed_bound: tol={tol!r} must be > 0.")
+    q = Oracle(
+        belief.model,
+        belief.ldgba,
+        gamma=gamma,
+        reward=belief.reward,
+        reward_mode=belief.reward_mode,
+        terminate_on_sink=belief.terminate_on_sink,
+    ).q_values()
+    A, E = belief.num_actions, belief.num_eps
+    sp = _Sparse(belief)
+    a_ids = torch.arange(A)[None, :, None]
+    obs_m = belief.observations[sp.succ, a_ids]  # [S, A, M, O]
+    weight = sp.succ_p[None, ..., None] * sp.step[:, sp.succ] * belief.alive[sp.reach][:, None, None, None, :]
+    has_jump = belief.eps >= 0  # [Z, E]
+    target = belief.eps.clamp(min=0)
+    alpha = q.permute(1, 2, 0).clone()  # [Z, A + E, S]
+    # A missing ε-jump copies move 0's vector: it then never wins a max it should not.
+    alpha[:, A:] = torch.where(has_jump[..., None], alpha[:, A:], alpha[:, :1])
+    residual, it = float("inf"), 0
+    bar = tqdm(total=max_iter, desc="fast informed bound", disable=not progress, leave=False)
+    while it < max_iter:
+        it += 1
+        succ_alpha = alpha[sp.reach][..., sp.succ]  # [Z, K, N, S, A, M]
+        joint = torch.einsum("zsamk,samo,zknsam->zsaokn", weight, obs_m, succ_alpha)
+        moves = belief.move_reward + gamma * joint.amax(-1).sum((3, 4))  # [Z, S, A]
+        new = torch.empty_like(alpha)
+        new[:, :A] = moves.transpose(1, 2)
+        if E:
+            jumps = gamma * alpha.amax(1)[target]  # [Z, E, S]
+            new[:, A:] = torch.where(has_jump[..., None], jumps, new[:, :1])
+        residual = float((new - alpha).abs().max())
+        alpha = new
+        bar.update()
+        if residual < tol:
+            break
+    bar.close()
+    valid = torch.cat([torch.ones(belief.num_z, A, dtype=torch.bool), has_jump], 1)
+    value = BeliefValue(
+        [alpha[z, valid[z]] for z in range(belief.num_z)],
+        [valid[z].nonzero().flatten() for z in range(belief.num_z)],
+        num_actions=A,
+        eps=belief.eps,
+        gamma=gamma,
+    )
+    return value, {"iterations": it, "residual": residual}
+
+
+def collect_beliefs(
+    belief: BeliefFilter,
+    value: BeliefValue,
+    *,
+    episodes: int,
+    steps: int,
+    explore: float = 0.2,
+    max_points: int = 1_000,
+    seed: int = 0,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Beliefs met by ``episodes`` simulated episodes of ``steps`` moves, acting on ``value`` (a random move
+    with probability ``explore``), deduplicated, at most ``max_points`` (the first percepts' beliefs always kept).
+
+    The world, its observations, labels and automaton are sampled from the model's tables, all episodes at once.
+
+    Returns:
+        ``(beliefs [P, S], z [P])``.
+    """
+    owner = "collect_beliefs"
+    episodes, steps = _check_count("episodes", episodes, owner), _check_count("steps", steps, owner)
+    max_points = _check_count("max_points", max_points, owner)
+    if not 0.0 <= explore <= 1.0:
+        raise ConfigError(f"{owner}: explore={explore!r} must be a probability in [0, 1].")
+    gen = torch.Generator().manual_seed(seed)
+    model, t = belief.model, belief.tables
+    values, probs = model.label_distribution()
+    from ..automata import LabelProjection  # noqa: PLC0415 (kept beside its one use)
+
+    labels = LabelProjection(model.aps, belief.ldgba.aps)(values)
+
+    def draw(p: torch.Tensor) -> torch.Tensor:
+        return torch.multinomial(p, 1, generator=gen).squeeze(-1)
+
+    s = draw(belief.initial.expand(episodes, -1))
+    o = draw(belief.reset_observations[s])
+    z = t.initial[labels[s, draw(probs[s].to(torch.float64))]]
+    b = belief.reset(o, z)
+    alive = torch.ones(episodes, dtype=torch.bool)
+    seen_b, seen_z = [belief.initial_beliefs()[1]], [belief.initial_beliefs()[3]]
+    A = belief.num_actions
+    for _ in range(steps):
+        _, action = value.evaluate(b, z)
+        random = torch.rand(episodes, generator=gen) < explore
+        action = torch.where(random, torch.randint(A, (episodes,), generator=gen), action)
+        jump = action >= A
+        move = action.clamp(max=A - 1)
+        s_next = draw(belief.transitions[s, move])
+        o_next = draw(belief.observations[s_next, move])
+        label = labels[s_next, draw(probs[s_next].to(torch.float64))]
+        z_next = t.next[z, label]
+        if belief.num_eps:
+            z_next = torch.where(jump, belief.eps[z, (action - A).clamp(0, belief.num_eps - 1)], z_next)
+        s_next, o_next = torch.where(jump, s, s_next), torch.where(jump, o, o_next)
+        b, _ = belief.update(b, z, action, o_next, z_next)
+        s, o, z = s_next, o_next, z_next
+        if belief.terminate_on_sink:
+            alive &= ~t.sink[z]
+        seen_b.append(b[alive])
+        seen_z.append(z[alive])
+    points = torch.cat([torch.cat(seen_b), torch.cat(seen_z)[:, None].double()], 1)
+    points = torch.unique((points * 1e9).round() / 1e9, dim=0)
+    first = len(seen_b[0])
+    if len(points) > max_points:
+        initial = torch.cat([seen_b[0], seen_z[0][:, None].double()], 1)
+        rest = points[torch.randperm(len(points), generator=gen)[: max(max_points - first, 0)]]
+        points = torch.cat([initial, rest])
+    b = points[:, :-1]
+    return b / b.sum(-1, keepdim=True), points[:, -1].long()
+
+
+def point_based_lower_bound(
+    belief: BeliefFilter,
+    beliefs: torch.Tensor,
+    z: torch.Tensor,
+    gamma: float = DEFAULT_GAMMA,
+    *,
+    iterations: int = 1_000,
+    tol: float = 1e-4,
+    chunk: int = 256,
+    progress: bool = False,
+) -> tuple[BeliefValue, dict[str, float]]:
+    """Point-based value iteration (PBVI) over the belief points ``beliefs [P, S]`` at ``z [P]``.
+
+    Starts from the constant vector ``min(0, r_min) / (1 - γ)`` (no policy does worse) and backs every
+    point up each sweep, all points at once in chunks of ``chunk``; a point keeps its old vector when the
+    backup is no better there. Each vector is the value of a plan (a move, then a successor vector per
+    next percept), so ``max_n Γ_z[n] · b`` is a lower bound on the optimal value at every belief, after any
+    number of sweeps. It stops after ``iterations`` sweeps or when no point's value changes by ``tol``.
+
+    Returns:
+        ``(value, info)``: the bound (with the ε-jump extension) and ``{"iterations", "residual",
+        "points", "vectors"}``.
+
+    Examples:
+        >>> from torchrl_ltl.envs import office_model
+        >>> belief = BeliefFilter(office_model("four_direction"), "GF(Print & F(a | c)) & G !S")
+        >>> b, z = collect_beliefs(belief, qmdp_bound(belief, 0.9), episodes=8, steps=30)
+        >>> low, info = point_based_lower_bound(belief, b, z, 0.9, iterations=200)
+        >>> low.initial_value(belief) <= qmdp_bound(belief, 0.9).initial_value(belief) + 1e-9
+        True
+    """
+    owner = "point_based_lower_bound"
+    gamma = _check_gamma(gamma, owner)
+    iterations, chunk = _check_count("iterations", iterations, owner), _check_count("chunk", chunk, owner)
+    if beliefs.dim() != 2 or beliefs.shape[1] != belief.num_states or z.shape != beliefs.shape[:1]:
+        raise ConfigError(
+            f"{owner}: beliefs must be [P, S={belief.num_states}] with z [P], got {list(beliefs.shape)} and "
+            f"{list(z.shape)}."
+        )
+    beliefs = beliefs.to(torch.float64)
+    S, A = belief.num_states, belief.num_actions
+    floor = min(0.0, float(belief.move_reward.min())) / (1.0 - gamma)
+    vectors = [torch.full((1, S), floor, dtype=torch.float64) for _ in range(belief.num_z)]
+    actions = [torch.zeros(1, dtype=torch.long) for _ in range(belief.num_z)]
+    value = BeliefValue(vectors, actions, num_actions=A, eps=belief.eps, gamma=gamma, jump_extension=True)
+    sp = _Sparse(belief)
+    residual, it = float("inf"), 0
+    bar = tqdm(total=iterations, desc="point-based backups", disable=not progress, leave=False)
+    while it < iterations:
+        it += 1
+        new_vec, new_act = [], []
+        for start in range(0, len(beliefs), chunk):
+            vec, act = _backup(belief, sp, value, beliefs[start : start + chunk], z[start : start + chunk], gamma)
+            new_vec.append(vec)
+            new_act.append(act)
+        new_vec, new_act = torch.cat(new_vec), torch.cat(new_act)
+        old = _moves_only(value).evaluate(beliefs, z)[0]
+        gain = (beliefs * new_vec).sum(-1)
+        keep_old = gain < old
+        if keep_old.any():
+            old_vec = _moves_only(value)
+            new_vec[keep_old] = old_vec.best_vectors(beliefs[keep_old], z[keep_old])
+            new_act[keep_old] = old_vec.evaluate(beliefs[keep_old], z[keep_old])[1]
+        residual = float((torch.maximum(gain, old) - old).abs().max())
+        for zz in torch.unique(z).tolist():
+            sel = z == zz
+            rows, index = torch.unique(new_vec[sel], dim=0, return_inverse=True)
+            first = torch.full((len(rows),), len(index), dtype=torch.long).scatter_reduce(
+                0, index, torch.arange(len(index)), "amin"
+            )
+            vectors[zz], actions[zz] = rows, new_act[sel][first]
+        value = BeliefValue(vectors, actions, num_actions=A, eps=belief.eps, gamma=gamma, jump_extension=True)
+        bar.update()
+        if residual < tol:
+            break
+    bar.close()
+    info = {"iterations": it, "residual": residual, "points": len(beliefs), "vectors": value.num_vectors}
+    return value, info
+
+
+def _moves_only(value: BeliefValue) -> BeliefValue:
+    return BeliefValue(value.vectors, value.actions, num_actions=value.num_actions, eps=value.eps, gamma=value.gamma)
+
+
+def _backup(
+    belief: BeliefFilter, sp: _Sparse, value: BeliefValue, b: torch.Tensor, z: torch.Tensor, gamma: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The point-based backup of beliefs ``b [P, S]`` at ``z [P]``: ``(vectors [P, S], actions [P])``."""
+    P, S = b.shape
+    A, O, K = belief.num_actions, belief.num_observations, sp.reach.shape[1]
+    T = belief.transitions
+    predicted = torch.einsum("ps,sat->pat", b, T)  # [P, A, S']
+    p, a, s = (predicted > 0).nonzero(as_tuple=True)
+    # Every (point, move, s', o, k) with positive probability; k indexes the reachable z'.
+    weight = predicted[p, a, s][:, None, None] * sp.obs_p[s, a][:, :, None] * sp.step[z[p], s][:, None, :]
+    o = sp.obs[s, a][:, :, None].expand_as(weight)
+    k = torch.arange(K).expand_as(weight)
+    keep = weight > 0
+    p, a, s = (x[:, None, None].expand_as(weight)[keep] for x in (p, a, s))
+    o, k, weight = o[keep], k[keep], weight[keep]
+    key = ((p * A + a) * O + o) * K + k
+    branches, inverse = torch.unique(key, return_inverse=True)
+    joint = torch.zeros(len(branches), S, dtype=torch.float64)
+    joint.index_put_((inverse, s), weight, accumulate=True)  # unnormalised next belief of each branch
+    bk = branches % K
+    bo = (branches // K) % O
+    ba = (branches // (K * O)) % A
+    bp = branches // (K * O * A)
+    bz = sp.reach[z[bp], bk]
+    # The successor vector of each branch: the best at its next belief; of a percept b never meets, the first
+    # vector of z' (any vector is a plan's value, so the bound stays valid).
+    successor = torch.zeros(len(branches), S, dtype=torch.float64)
+    default = torch.stack([v[0] for v in value.vectors]) * belief.alive[:, None]  # [Z, S]
+    for zz in torch.unique(bz).tolist():
+        if belief.alive[zz] == 0:
+            continue
+        sel = bz == zz
+        successor[sel] = value.best_vectors(joint[sel], torch.full((int(sel.sum()),), zz))
+    default_sum = (sp.step * default[sp.reach].transpose(1, 2)).sum(-1)  # [Z, S']: sum_k P(z'_k | z, s') d_{z'_k}
+    correction = belief.observations[:, ba, bo].T * sp.step[z[bp], :, bk] * (successor - default[bz])
+    future = default_sum[z][:, None, :].expand(P, A, S).reshape(P * A, S).clone()
+    future.index_add_(0, bp * A + ba, correction)
+    g = belief.move_reward[z] + gamma * torch.einsum("sat,pat->psa", T, future.view(P, A, S))  # [P, S, A]
+    best = torch.einsum("ps,psa->pa", b, g).argmax(-1)
+    return g[torch.arange(P), :, best], best
