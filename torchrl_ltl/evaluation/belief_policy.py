@@ -70,20 +70,22 @@ class BeliefPolicy(TensorDictModuleBase):
         observation = tensordict.get(self.in_keys[0]).reshape(-1)
         z = self._z(tensordict)
         state = tensordict.get(self.out_keys[1], None)
-        if state is None:
-            b = self.belief.reset(observation, z)
-        else:
-            b, _ = self.belief.update(
-                state.get("probs").reshape(len(z), -1),
-                state.get("z").reshape(-1),
-                state.get("action").reshape(-1),
-                observation,
-                z,
+        init = tensordict.get(self.init_key, None)
+        restart = torch.ones_like(z, dtype=torch.bool) if state is None else torch.zeros_like(z, dtype=torch.bool)
+        if init is not None:
+            restart |= init.reshape(-1).bool()
+        b = torch.empty(len(z), self.belief.num_states, dtype=torch.float64)
+        if restart.any():
+            b[restart] = self.belief.reset(observation[restart], z[restart])
+        go_on = ~restart
+        if go_on.any():
+            b[go_on], _ = self.belief.update(
+                state.get("probs").reshape(len(z), -1)[go_on],
+                state.get("z").reshape(-1)[go_on],
+                state.get("action").reshape(-1)[go_on],
+                observation[go_on],
+                z[go_on],
             )
-            init = tensordict.get(self.init_key, None)
-            if init is not None and init.any():
-                init = init.reshape(-1)
-                b[init] = self.belief.reset(observation[init], z[init])
         _, action = self.value.evaluate(b, z)
         shape = tensordict.batch_size
         tensordict.set(self.out_keys[0], action.reshape(shape))
