@@ -11,6 +11,7 @@ from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.evaluation import (
     BeliefFilter,
     BeliefPolicy,
+    LookaheadValue,
     Oracle,
     collect_beliefs,
     evaluate,
@@ -149,3 +150,17 @@ def test_bad_arguments():
     other = Oracle(belief.model, belief.ldgba, gamma=0.5)
     with pytest.raises(ConfigError, match="same product"):
         qmdp_bound(belief, GAMMA, oracle=other)
+
+
+def test_lookahead_backs_up_a_bound(observed):
+    belief, oracle, qmdp, fib, low, _ = observed
+    points, z = collect_beliefs(belief, qmdp, episodes=8, steps=30, explore=0.5, seed=2)
+    # Observed state: one exact backup of the exact value is the exact value.
+    look = LookaheadValue(belief, fib, GAMMA)
+    torch.testing.assert_close(look.evaluate(points, z)[0], fib.evaluate(points, z)[0], rtol=1e-8, atol=1e-8)
+    # Hidden state: the exact backup of the informed bound stays below it (its operator is looser).
+    hidden = BeliefFilter(office_model("one_direction"), OFFICE_TASKS["task1"])
+    upper, _ = fast_informed_bound(hidden, GAMMA, tol=1e-8)
+    points, z = collect_beliefs(hidden, upper, episodes=8, steps=30, explore=0.3)
+    backed = LookaheadValue(hidden, upper, GAMMA).evaluate(points, z)[0]
+    assert (backed <= upper.evaluate(points, z)[0] + 1e-6).all()

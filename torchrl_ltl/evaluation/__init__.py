@@ -9,7 +9,8 @@ from .belief_policy import BeliefPolicy
 from .belief_value import BeliefValue
 from .joint_oracle import JointOracle, JointOraclePolicy
 from .oracle import Oracle, OraclePolicy
-from .pomdp_bounds import collect_beliefs, fast_informed_bound, point_based_lower_bound, qmdp_bound
+from .point_based import point_based_lower_bound
+from .pomdp_bounds import LookaheadValue, collect_beliefs, fast_informed_bound, qmdp_bound
 from .rollout import evaluate
 
 __all__ = [
@@ -18,6 +19,7 @@ __all__ = [
     "BeliefPolicy",
     "BeliefValue",
     "JointOracle",
+    "LookaheadValue",
     "JointOraclePolicy",
     "Oracle",
     "OraclePolicy",

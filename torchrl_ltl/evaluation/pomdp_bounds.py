@@ -1,11 +1,10 @@
-"""Bounds on what an agent seeing observations and its automaton state can reach: QMDP, fast informed bound, PBVI.
+"""Upper bounds on what an agent seeing observations and its automaton state can reach (QMDP, fast informed bound).
 
 The product POMDP (world × LDGBA, see :class:`BeliefFilter`) has its automaton state observed, so it is a
 mixed-observability POMDP: every value is a set of vectors over world states per automaton state
 (:class:`BeliefValue`). Upper bounds: QMDP (the fully observable product's Q-values read at the belief) and
 the tighter fast informed bound (Hauskrecht 2000), which lets each move see its next observation. Lower
-bound: point-based value iteration (Pineau et al. 2003) over beliefs met by rollouts; every vector is the
-discounted value of a conditional plan, so the lower bound holds after any number of sweeps. All values
+bound: :func:`~torchrl_ltl.evaluation.point_based_lower_bound`, over beliefs from :func:`collect_beliefs`. All values
 are discounted (``gamma``), the learner's training objective; the learner's score (undiscounted return over
 a finite episode) is measured by running the bounds' policies (:class:`BeliefPolicy`).
 """
@@ -21,7 +20,7 @@ from .belief import BeliefFilter
 from .belief_value import BeliefValue
 from .oracle import Oracle
 
-__all__ = ["collect_beliefs", "fast_informed_bound", "point_based_lower_bound", "qmdp_bound"]
+__all__ = ["LookaheadValue", "collect_beliefs", "fast_informed_bound", "qmdp_bound"]
 
 
 def _check_gamma(gamma: object, owner: str) -> float:
@@ -82,6 +81,32 @@ class _Sparse:
         #: float64 [Z, S, K]: P(reach[z, k] | z, s').
         self.step = step.gather(2, self.reach[:, None, :].expand(-1, belief.num_states, -1))
         self.step = torch.where(reach.gather(1, self.reach)[:, None, :], self.step, torch.zeros_like(self.step))
+        self.transitions = T
+        self.num_observations = obs.shape[-1]
+
+    def branches(self, b: torch.Tensor, z: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """Every (belief, move, o, z') of positive probability from beliefs ``b [P, S]`` at ``z [P]``.
+
+        Returns:
+            ``(point, move, observation, k, joint)``, one entry per branch; ``z' = reach[z[point], k]`` and
+            ``joint [NB, S]`` is the unnormalised next belief (it sums to the branch's probability).
+        """
+        S, A = b.shape[1], self.transitions.shape[1]
+        O, K = self.num_observations, self.reach.shape[1]
+        predicted = torch.einsum("ps,sat->pat", b, self.transitions)  # [P, A, S']
+        p, a, s = (predicted > 0).nonzero(as_tuple=True)
+        weight = predicted[p, a, s][:, None, None] * self.obs_p[s, a][:, :, None] * self.step[z[p], s][:, None, :]
+        o = self.obs[s, a][:, :, None].expand_as(weight)
+        k = torch.arange(K).expand_as(weight)
+        keep = weight > 0
+        p, a, s = (x[:, None, None].expand_as(weight)[keep] for x in (p, a, s))
+        o, k, weight = o[keep], k[keep], weight[keep]
+        branches, inverse = torch.unique(((p * A + a) * O + o) * K + k, return_inverse=True)
+        joint = torch.zeros(len(branches), S, dtype=torch.float64)
+        joint.index_put_((inverse, s), weight, accumulate=True)
+        bk, bo = branches % K, (branches // K) % O
+        ba, bp = (branches // (K * O)) % A, branches // (K * O * A)
+        return bp, ba, bo, bk, joint
 
 
 def fast_informed_bound(
@@ -230,128 +255,44 @@ def collect_beliefs(
     return b / b.sum(-1, keepdim=True), points[:, -1].long()
 
 
-def point_based_lower_bound(
-    belief: BeliefFilter,
-    beliefs: torch.Tensor,
-    z: torch.Tensor,
-    gamma: float = DEFAULT_GAMMA,
-    *,
-    iterations: int = 1_000,
-    tol: float = 1e-4,
-    chunk: int = 256,
-    progress: bool = False,
-) -> tuple[BeliefValue, dict[str, float]]:
-    """Point-based value iteration (PBVI) over the belief points ``beliefs [P, S]`` at ``z [P]``.
+class LookaheadValue:
+    """Acts by one step of lookahead on a value: ``argmax_a r(b, a) + γ sum_{o, z'} P(o, z' | b, a) V(b', z')``.
 
-    Starts from the constant vector ``min(0, r_min) / (1 - γ)`` (no policy does worse) and backs every
-    point up each sweep, all points at once in chunks of ``chunk``; a point keeps its old vector when the
-    backup is no better there. Each vector is the value of a plan (a move, then a successor vector per
-    next percept), so ``max_n Γ_z[n] · b`` is a lower bound on the optimal value at every belief, after any
-    number of sweeps. It stops after ``iterations`` sweeps or when no point's value changes by ``tol``.
+    The greedy policy of a lower bound's vectors acts well only near the beliefs they were backed up at; the
+    lookahead re-plans one step at every belief met. ε-jumps are scored ``γ V(b, eps[z, e])``. Its
+    :meth:`evaluate` returns the lookahead value (a backup of ``value``) and action, so it drives a
+    :class:`BeliefPolicy` like any :class:`BeliefValue`.
 
-    Returns:
-        ``(value, info)``: the bound (with the ε-jump extension) and ``{"iterations", "residual",
-        "points", "vectors"}``.
-
-    Examples:
-        >>> from torchrl_ltl.envs import office_model
-        >>> belief = BeliefFilter(office_model("four_direction"), "GF(Print & F(a | c)) & G !S")
-        >>> b, z = collect_beliefs(belief, qmdp_bound(belief, 0.9), episodes=8, steps=30)
-        >>> low, info = point_based_lower_bound(belief, b, z, 0.9, iterations=200)
-        >>> low.initial_value(belief) <= qmdp_bound(belief, 0.9).initial_value(belief) + 1e-9
-        True
+    Args:
+        belief: the filter.
+        value: the value looked ahead to.
+        gamma: discount.
     """
-    owner = "point_based_lower_bound"
-    gamma = _check_gamma(gamma, owner)
-    iterations, chunk = _check_count("iterations", iterations, owner), _check_count("chunk", chunk, owner)
-    if beliefs.dim() != 2 or beliefs.shape[1] != belief.num_states or z.shape != beliefs.shape[:1]:
-        raise ConfigError(
-            f"{owner}: beliefs must be [P, S={belief.num_states}] with z [P], got {list(beliefs.shape)} and "
-            f"{list(z.shape)}."
-        )
-    beliefs = beliefs.to(torch.float64)
-    S, A = belief.num_states, belief.num_actions
-    floor = min(0.0, float(belief.move_reward.min())) / (1.0 - gamma)
-    vectors = [torch.full((1, S), floor, dtype=torch.float64) for _ in range(belief.num_z)]
-    actions = [torch.zeros(1, dtype=torch.long) for _ in range(belief.num_z)]
-    value = BeliefValue(vectors, actions, num_actions=A, eps=belief.eps, gamma=gamma, jump_extension=True)
-    sp = _Sparse(belief)
-    residual, it = float("inf"), 0
-    bar = tqdm(total=iterations, desc="point-based backups", disable=not progress, leave=False)
-    while it < iterations:
-        it += 1
-        new_vec, new_act = [], []
-        for start in range(0, len(beliefs), chunk):
-            vec, act = _backup(belief, sp, value, beliefs[start : start + chunk], z[start : start + chunk], gamma)
-            new_vec.append(vec)
-            new_act.append(act)
-        new_vec, new_act = torch.cat(new_vec), torch.cat(new_act)
-        old = _moves_only(value).evaluate(beliefs, z)[0]
-        gain = (beliefs * new_vec).sum(-1)
-        keep_old = gain < old
-        if keep_old.any():
-            old_vec = _moves_only(value)
-            new_vec[keep_old] = old_vec.best_vectors(beliefs[keep_old], z[keep_old])
-            new_act[keep_old] = old_vec.evaluate(beliefs[keep_old], z[keep_old])[1]
-        residual = float((torch.maximum(gain, old) - old).abs().max())
-        for zz in torch.unique(z).tolist():
-            sel = z == zz
-            rows, index = torch.unique(new_vec[sel], dim=0, return_inverse=True)
-            first = torch.full((len(rows),), len(index), dtype=torch.long).scatter_reduce(
-                0, index, torch.arange(len(index)), "amin"
-            )
-            vectors[zz], actions[zz] = rows, new_act[sel][first]
-        value = BeliefValue(vectors, actions, num_actions=A, eps=belief.eps, gamma=gamma, jump_extension=True)
-        bar.update()
-        if residual < tol:
-            break
-    bar.close()
-    info = {"iterations": it, "residual": residual, "points": len(beliefs), "vectors": value.num_vectors}
-    return value, info
 
+    def __init__(self, belief: BeliefFilter, value: BeliefValue, gamma: float) -> None:
+        self.belief, self.value, self.gamma = belief, value, _check_gamma(gamma, "LookaheadValue")
+        self._sparse = _Sparse(belief)
 
-def _moves_only(value: BeliefValue) -> BeliefValue:
-    return BeliefValue(value.vectors, value.actions, num_actions=value.num_actions, eps=value.eps, gamma=value.gamma)
+    def evaluate(self, b: torch.Tensor, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        belief, sp = self.belief, self._sparse
+        A, E = belief.num_actions, belief.num_eps
+        bp, ba, _, bk, joint = sp.branches(b, z)
+        prob = joint.sum(-1)
+        bz = sp.reach[z[bp], bk]
+        future = self.value.evaluate(joint / prob[:, None], bz)[0] * prob * belief.alive[bz]
+        q = torch.zeros(len(z) * A, dtype=torch.float64).index_add_(0, bp * A + ba, future).view(len(z), A)
+        q = torch.einsum("ps,psa->pa", b, belief.move_reward[z]) + self.gamma * q
+        if E:
+            target = belief.eps[z]  # [B, E]
+            jumps = torch.full((len(z), E), -torch.inf, dtype=torch.float64)
+            for e in range(E):
+                ok = target[:, e] >= 0
+                if ok.any():
+                    jumps[ok, e] = self.gamma * self.value.evaluate(b[ok], target[ok, e])[0]
+            q = torch.cat([q, jumps], 1)
+        best = q.max(-1)
+        return best.values, best.indices
 
-
-def _backup(
-    belief: BeliefFilter, sp: _Sparse, value: BeliefValue, b: torch.Tensor, z: torch.Tensor, gamma: float
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """The point-based backup of beliefs ``b [P, S]`` at ``z [P]``: ``(vectors [P, S], actions [P])``."""
-    P, S = b.shape
-    A, O, K = belief.num_actions, belief.num_observations, sp.reach.shape[1]
-    T = belief.transitions
-    predicted = torch.einsum("ps,sat->pat", b, T)  # [P, A, S']
-    p, a, s = (predicted > 0).nonzero(as_tuple=True)
-    # Every (point, move, s', o, k) with positive probability; k indexes the reachable z'.
-    weight = predicted[p, a, s][:, None, None] * sp.obs_p[s, a][:, :, None] * sp.step[z[p], s][:, None, :]
-    o = sp.obs[s, a][:, :, None].expand_as(weight)
-    k = torch.arange(K).expand_as(weight)
-    keep = weight > 0
-    p, a, s = (x[:, None, None].expand_as(weight)[keep] for x in (p, a, s))
-    o, k, weight = o[keep], k[keep], weight[keep]
-    key = ((p * A + a) * O + o) * K + k
-    branches, inverse = torch.unique(key, return_inverse=True)
-    joint = torch.zeros(len(branches), S, dtype=torch.float64)
-    joint.index_put_((inverse, s), weight, accumulate=True)  # unnormalised next belief of each branch
-    bk = branches % K
-    bo = (branches // K) % O
-    ba = (branches // (K * O)) % A
-    bp = branches // (K * O * A)
-    bz = sp.reach[z[bp], bk]
-    # The successor vector of each branch: the best at its next belief; of a percept b never meets, the first
-    # vector of z' (any vector is a plan's value, so the bound stays valid).
-    successor = torch.zeros(len(branches), S, dtype=torch.float64)
-    default = torch.stack([v[0] for v in value.vectors]) * belief.alive[:, None]  # [Z, S]
-    for zz in torch.unique(bz).tolist():
-        if belief.alive[zz] == 0:
-            continue
-        sel = bz == zz
-        successor[sel] = value.best_vectors(joint[sel], torch.full((int(sel.sum()),), zz))
-    default_sum = (sp.step * default[sp.reach].transpose(1, 2)).sum(-1)  # [Z, S']: sum_k P(z'_k | z, s') d_{z'_k}
-    correction = belief.observations[:, ba, bo].T * sp.step[z[bp], :, bk] * (successor - default[bz])
-    future = default_sum[z][:, None, :].expand(P, A, S).reshape(P * A, S).clone()
-    future.index_add_(0, bp * A + ba, correction)
-    g = belief.move_reward[z] + gamma * torch.einsum("sat,pat->psa", T, future.view(P, A, S))  # [P, S, A]
-    best = torch.einsum("ps,psa->pa", b, g).argmax(-1)
-    return g[torch.arange(P), :, best], best
+    def initial_value(self, belief: BeliefFilter) -> float:
+        prob, b0, _, z0 = belief.initial_beliefs()
+        return float((prob * self.evaluate(b0, z0)[0]).sum())
