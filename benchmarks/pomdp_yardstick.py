@@ -15,7 +15,9 @@ state, as the learner with a q history does, never the state or the label) gets:
 * the learner's metric for the policies of those bounds (a :class:`BeliefPolicy` tracking the exact
   belief): ``evaluate`` on the final evaluation's episodes (256 episodes, seed 54321, the paper's episode
   length; undiscounted return), its ratio to ``Oracle.expected`` (the denominator of ``ratio_to_oracle`` in
-  the results tables) and the trap rate; and their mean discounted return on the same episodes.
+  the results tables) and the trap rate; and their mean discounted return on the same episodes. That one is
+  truncated at the episode's end (``γ^steps`` of the value is missing: 5% at γ 0.99 and 300 steps), so it
+  may fall a little below the PBVI value it would otherwise exceed.
 
 ``S×Z`` is the hidden part of the product: world states × extended automaton states. The warehouse is not
 a PL-POMDP of one agent (two agents, boxes, collisions; each agent's POMDP depends on the partner's policy),
