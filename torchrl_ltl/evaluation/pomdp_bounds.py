@@ -202,6 +202,13 @@ def collect_beliefs(
 
     Returns:
         ``(beliefs [P, S], z [P])``.
+
+    Examples:
+        >>> from torchrl_ltl.envs import office_model
+        >>> belief = BeliefFilter(office_model("one_direction"), "GF(Print & F(a | c)) & G !S")
+        >>> b, z = collect_beliefs(belief, qmdp_bound(belief, 0.9), episodes=4, steps=20, max_points=50)
+        >>> b.shape[1], len(b) <= 50, bool(torch.allclose(b.sum(-1), torch.ones(len(b), dtype=torch.float64)))
+        (16, True, True)
     """
     owner = "collect_beliefs"
     episodes, steps = _check_count("episodes", episodes, owner), _check_count("steps", steps, owner)
@@ -267,6 +274,14 @@ class LookaheadValue:
         belief: the filter.
         value: the value looked ahead to.
         gamma: discount.
+
+    Examples:
+        >>> from torchrl_ltl.envs import office_model
+        >>> belief = BeliefFilter(office_model("one_direction"), "GF(Print & F(a | c)) & G !S")
+        >>> fib, _ = fast_informed_bound(belief, 0.9)
+        >>> look = LookaheadValue(belief, fib, 0.9)   # an exact backup of an upper bound stays below it
+        >>> look.initial_value(belief) <= fib.initial_value(belief) + 1e-6
+        True
     """
 
     def __init__(self, belief: BeliefFilter, value: BeliefValue, gamma: float) -> None:
