@@ -23,6 +23,7 @@ from .paper import GOAL_MAP, PAPER_GRIDWORLDS, TASK_MAP, PaperSetting, paper_gri
 from .plpomdp import PLPOMDP, PROBABILITY_TOLERANCE
 from .plpomdp_env import PLPOMDPEnv
 from .product_env import HISTORY_KINDS, make_product_env, make_warehouse_env
+from .row_reset import RowResetEnv, reset_done_rows, resets_rows
 from .warehouse import (
     BOX_STATUSES,
     WAREHOUSE_ACTIONS,
@@ -68,6 +69,7 @@ __all__ = [
     "PLPOMDPGymEnv",
     "PROBABILITY_TOLERANCE",
     "PaperSetting",
+    "RowResetEnv",
     "TASK_MAP",
     "WAREHOUSE_ACTIONS",
     "WAREHOUSE_LEGEND",
@@ -89,6 +91,8 @@ __all__ = [
     "paper_gridworld",
     "paper_setting",
     "register_gym_envs",
+    "reset_done_rows",
+    "resets_rows",
     "resolve_moves",
     "steps_rows_apart",
     "warehouse_automaton",

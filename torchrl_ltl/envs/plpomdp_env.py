@@ -12,6 +12,7 @@ from ..errors import ConfigError
 from ._row_state import RowStateMixin
 from ._sampling import WorldSampler
 from .plpomdp import PLPOMDP
+from .row_reset import reset_done_rows
 
 __all__ = ["PLPOMDPEnv"]
 
@@ -48,7 +49,9 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
       if it has none), ``"done"``, ``"terminated"`` (always False: the world itself never ends),
       ``"truncated"`` bool ``[N, 1]`` (after ``max_steps`` moving steps).
 
-    Partial resets (``"_reset"`` ``[N, 1]``) redraw only those rows.
+    Partial resets (``"_reset"`` ``[N, 1]``) redraw only those rows (one uniform per draw and reset row, in
+    row order), and the auto-resets of ``step_and_maybe_reset`` (collectors) write the fresh rows into the
+    tensordict by index, leaving the other rows as they are (see :class:`~torchrl_ltl.envs.RowResetEnv`).
 
     Args:
         model: the world.
@@ -217,19 +220,54 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         if kwargs:
             raise ConfigError(f"reset() got options {sorted(kwargs)} this env does not take; pass none.")
-        rows = self._rows
-        uniform = torch.rand((3, self.batch_size[0]), generator=self._rng, device=self.device)
-        state, observation, label = self._sampler.reset(uniform)
-        steps = torch.zeros_like(rows.steps)
         reset = None if tensordict is None else tensordict.get("_reset", None)
-        if reset is not None:
-            reset = reset.reshape(self.batch_size)
-            state = torch.where(reset, state, rows.state)
-            observation = torch.where(reset, observation, rows.observation)
-            label = torch.where(reset, label, rows.label)
-            steps = torch.where(reset, steps, rows.steps)
-        rows.state, rows.observation, rows.label, rows.steps = state, observation, label, steps
+        self._redraw(None if reset is None else reset.reshape(self.batch_size).nonzero().squeeze(-1))
         return self._output(None)
+
+    def _redraw(self, index: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Starts the rows ``index`` (long ``[k]``, ascending; None: every row) afresh; their ``(s0, o, label)``.
+
+        One uniform per draw and reset row, so a partial reset costs ``k`` draws, not ``N``.
+        """
+        rows = self._rows
+        count = self.batch_size[0] if index is None else index.numel()
+        uniform = torch.rand((3, count), generator=self._rng, device=self.device)
+        state, observation, label = self._sampler.reset(uniform)
+        if index is None:
+            rows.state, rows.observation, rows.label = state, observation, label
+            rows.steps = torch.zeros_like(rows.steps)
+        else:
+            # Out of place: these tensors are also entries of the tensordicts the env returned.
+            rows.state = rows.state.index_copy(0, index, state)
+            rows.observation = rows.observation.index_copy(0, index, observation)
+            rows.label = rows.label.index_copy(0, index, label)
+            rows.steps = rows.steps.index_fill(0, index, 0)
+        return state, observation, label
+
+    def _reset_rows(self, index: torch.Tensor) -> TensorDict:
+        """Resets the rows ``index`` (long ``[k]``, ascending) and returns their reset outputs, batch ``[k]``.
+
+        The draws are those of ``reset()`` with ``"_reset"`` True on these rows; see :class:`RowResetEnv`.
+        """
+        state, observation, label = self._redraw(index)
+        shape, device = index.shape, self.device
+        done = torch.zeros((*shape, 1), dtype=torch.bool, device=device)
+        source = {
+            "observation": self._sampler.features.index_select(0, observation),
+            "observation_index": observation,
+            "label": label,
+            "state": state,
+            "hold": torch.zeros(shape, dtype=torch.bool, device=device),
+            "done": done,
+            "terminated": done.clone(),
+            "truncated": done.clone(),  # max_steps >= 1: a fresh row is never out of time
+        }
+        return TensorDict._new_unsafe(source, batch_size=shape, device=device, nested=False)
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Resets the rows of ``tensordict`` whose ``"done"`` is True, those rows only (see :class:`RowResetEnv`)."""
+        out = reset_done_rows(self, tensordict, self._reset_rows)
+        return super().maybe_reset(tensordict) if out is None else out
 
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "PLPOMDPEnv")

@@ -16,6 +16,7 @@ from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, Observati
 from .gridworld import GridWorld
 from .plpomdp import PLPOMDP
 from .plpomdp_env import PLPOMDPEnv
+from .row_reset import RowResetEnv
 from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse, warehouse_automaton
 from .warehouse_env import AGENTS, WarehouseEnv
 
@@ -43,11 +44,12 @@ def make_product_env(
     padding: str = "same",
     seed: int | None = None,
     device: torch.device | str = "cpu",
-) -> TransformedEnv:
-    """``TransformedEnv(PLPOMDPEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory | LabelHistory))``.
+) -> RowResetEnv:
+    """``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory | LabelHistory))``.
 
     The order matters and is fixed here: the product first (it writes ``q`` and the ε-step flag the
-    memories read).
+    memories read). :class:`RowResetEnv` is a ``TransformedEnv`` whose auto-resets redraw only the rows
+    that end.
 
     Args:
         model: the world: a :class:`~torchrl_ltl.envs.PLPOMDP` or a :class:`~torchrl_ltl.envs.GridWorld`.
@@ -107,7 +109,7 @@ def make_product_env(
     elif history == "label":
         transforms.append(LabelHistory(history_size))
     base = PLPOMDPEnv(model, num_envs=num_envs, max_steps=max_steps, device=device, seed=seed)
-    return TransformedEnv(base, Compose(*transforms))
+    return RowResetEnv(base, Compose(*transforms))
 
 
 def _automaton(task: str | LDGBA, model: PLPOMDP) -> LDGBA:

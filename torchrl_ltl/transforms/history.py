@@ -20,6 +20,9 @@ PAD_ID = -1
 class _ChangeHistory(Transform):
     """The last ``size`` distinct values of an integer key, newest last; see the subclasses."""
 
+    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
+    resets_rows = True
+
     #: a value never appended (the empty label), or None.
     ignored: int | None = None
 

@@ -51,6 +51,9 @@ class PartnerMessage(Transform):
         [[[-1, -1, 0], [-1, 0, 1]]]
     """
 
+    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
+    resets_rows = True
+
     def __init__(
         self,
         in_key: NestedKey = ("agents", "q_history"),

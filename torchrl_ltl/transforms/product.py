@@ -178,6 +178,9 @@ class LDGBAProduct(Transform):
         True
     """
 
+    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
+    resets_rows = True
+
     def __init__(
         self,
         ldgba: LDGBA,

@@ -67,6 +67,9 @@ class ObservationWindow(Transform):
         True
     """
 
+    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
+    resets_rows = True
+
     def __init__(
         self,
         size: int,

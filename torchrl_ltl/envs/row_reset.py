@@ -1,0 +1,116 @@
+"""Auto-resets that redraw only the rows that end: ``maybe_reset`` for envs whose rows reset independently.
+
+TorchRL's ``maybe_reset`` resets the whole batch and merges it back: the env redraws every row, every
+transform rebuilds its full-batch state, and ``_update_during_reset`` runs a ``where`` over every key. With a
+few rows of thousands ending per step, that is most of a step's cost. Here the rows that end are reset on
+their own (a batch of ``k`` rows through the env's and the transforms' usual reset code) and written back by
+index; the other rows are not touched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import Compose, EnvBase, Transform, TransformedEnv
+
+__all__ = ["RowResetEnv", "reset_done_rows", "resets_rows"]
+
+
+def resets_rows(transform: Transform) -> bool:
+    """Whether ``transform``'s ``_reset`` may run on the ending rows alone (a sub-batch of the env's rows).
+
+    True for transforms that declare ``resets_rows = True`` (their reset state lives in the tensordict and
+    each row's depends on that row only, as for :class:`~torchrl_ltl.transforms.LDGBAProduct`) and for a
+    ``Compose`` of such transforms.
+    """
+    if isinstance(transform, Compose):
+        return all(resets_rows(t) for t in transform.transforms)
+    return getattr(transform, "resets_rows", False) is True and not transform.enable_inv_on_reset
+
+
+def reset_done_rows(
+    env: EnvBase, tensordict: TensorDictBase, reset_rows: Callable[[torch.Tensor], TensorDictBase]
+) -> TensorDictBase | None:
+    """``env.maybe_reset(tensordict)`` for the rows whose root ``"done"`` is True, or None where it does not apply.
+
+    ``reset_rows(index)`` resets the rows ``index`` (long ``[k]``) and returns their reset outputs (a
+    tensordict of batch ``[k]`` holding the env's observation and done keys). They replace those rows of
+    ``tensordict``; the entries it has and the reset does not write (the action) become zeros there, as
+    in TorchRL's merge. Each changed entry is a new tensor: after ``step_mdp`` the root entries are also
+    the ``("next", ...)`` entries of the transition just returned, which must keep the final step.
+
+    Returns None (the caller falls back to TorchRL's reset) when the env's done is not the plain root
+    ``done``/``terminated``/``truncated``, the tensordict has a ``"_reset"`` entry or another batch size,
+    or it lacks an entry the reset writes.
+    """
+    if not env._simple_done or len(env.done_keys) != 3 or tensordict.batch_size != env.batch_size:
+        return None
+    done = tensordict.get("done", None)
+    if done is None or "_reset" in tensordict.keys():
+        return None
+    if not done.any():
+        return tensordict
+    leaves = list(tensordict.keys(True, True))
+    if not set(_reset_keys(env)).issubset(leaves):
+        return None
+    index = done.reshape(-1).nonzero().squeeze(-1)
+    fresh = reset_rows(index)
+    for key in leaves:
+        old = tensordict.get(key)
+        if not isinstance(old, torch.Tensor):
+            continue
+        value = fresh.get(key, None)
+        if value is None:
+            tensordict.set(key, old.index_fill(0, index, 0))
+        else:
+            tensordict.set(key, old.index_copy(0, index, value.to(old.dtype)))
+    return tensordict
+
+
+def _reset_keys(env: EnvBase) -> list:
+    """The entries a reset writes: observations and done flags (cached on the env)."""
+    keys = env.__dict__.get("_row_reset_keys")
+    if keys is None:
+        keys = [*env.full_observation_spec.keys(True, True), *env.done_keys]
+        env.__dict__["_row_reset_keys"] = keys
+    return keys
+
+
+class RowResetEnv(TransformedEnv):
+    """A ``TransformedEnv`` whose auto-resets (``step_and_maybe_reset``, collectors) reset only the ending rows.
+
+    Where the base env has ``_reset_rows(index)`` (as :class:`~torchrl_ltl.envs.PLPOMDPEnv`) and every
+    transform resets row by row (:func:`resets_rows`), :meth:`maybe_reset` redraws the rows whose ``done``
+    is True, runs the transforms' ``_reset`` on those rows alone and writes them back by index
+    (:func:`reset_done_rows`): no full-batch redraw, no merge over every key. The result is the one
+    TorchRL's reset gives (same draws, same values, the other rows untouched). Anything else, and explicit
+    ``reset()`` calls, go through ``TransformedEnv`` unchanged.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ltl.envs import PLPOMDPEnv, paper_gridworld
+        >>> from torchrl_ltl.transforms import ObservationWindow
+        >>> world = PLPOMDPEnv(paper_gridworld("task"), num_envs=3, max_steps=1, seed=0)
+        >>> env = RowResetEnv(world, ObservationWindow(2))
+        >>> td = env.reset()
+        >>> td["action"] = torch.zeros(3, dtype=torch.long)
+        >>> out, root = env.step_and_maybe_reset(td)
+        >>> out["next", "done"].all().item(), root["done"].any().item()
+        (True, False)
+        >>> bool((root["observation_window"] == root["observation"][:, None]).all())   # fresh windows
+        True
+    """
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        base = self.base_env
+        if getattr(base, "_reset_rows", None) is not None and resets_rows(self.transform):
+            out = reset_done_rows(self, tensordict, self._reset_rows)
+            if out is not None:
+                return out
+        return super().maybe_reset(tensordict)
+
+    def _reset_rows(self, index: torch.Tensor) -> TensorDictBase:
+        fresh = self.base_env._reset_rows(index)
+        return self.transform._reset(fresh.empty(), fresh)
