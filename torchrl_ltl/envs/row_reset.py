@@ -37,9 +37,10 @@ def reset_done_rows(
 
     ``reset_rows(index)`` resets the rows ``index`` (long ``[k]``) and returns their reset outputs (a
     tensordict of batch ``[k]`` holding the env's observation and done keys). They replace those rows of
-    ``tensordict``; the entries it has and the reset does not write (the action) become zeros there, as
-    in TorchRL's merge. Each changed entry is a new tensor: after ``step_mdp`` the root entries are also
-    the ``("next", ...)`` entries of the transition just returned, which must keep the final step.
+    ``tensordict``; the entries it has and the reset does not write (the action) become zeros there when
+    some rows go on, and stay when every row resets, as in TorchRL's merge. Each changed entry is a new
+    tensor: after ``step_mdp`` the root entries are also the ``("next", ...)`` entries of the transition
+    just returned, which must keep the final step.
 
     Returns None (the caller falls back to TorchRL's reset) when the env's done is not the plain root
     ``done``/``terminated``/``truncated``, the tensordict has a ``"_reset"`` entry or another batch size,
@@ -57,13 +58,15 @@ def reset_done_rows(
         return None
     index = done.reshape(-1).nonzero().squeeze(-1)
     fresh = reset_rows(index)
+    every_row = index.numel() == done.numel()
     for key in leaves:
         old = tensordict.get(key)
         if not isinstance(old, torch.Tensor):
             continue
         value = fresh.get(key, None)
         if value is None:
-            tensordict.set(key, old.index_fill(0, index, 0))
+            if not every_row:
+                tensordict.set(key, old.index_fill(0, index, 0))
         else:
             tensordict.set(key, old.index_copy(0, index, value.to(old.dtype)))
     return tensordict
