@@ -54,7 +54,7 @@ def reset_done_rows(
     if not done.any():
         return tensordict
     leaves = list(tensordict.keys(True, True))
-    if not set(_reset_keys(env)).issubset(leaves):
+    if not _reset_keys(env).issubset(leaves):
         return None
     index = done.reshape(-1).nonzero().squeeze(-1)
     fresh = reset_rows(index)
@@ -68,16 +68,18 @@ def reset_done_rows(
             if not every_row:
                 tensordict.set(key, old.index_fill(0, index, 0))
         else:
-            tensordict.set(key, old.index_copy(0, index, value.to(old.dtype)))
+            if value.dtype != old.dtype:
+                value = value.to(old.dtype)
+            tensordict.set(key, old.index_copy(0, index, value))
     return tensordict
 
 
-def _reset_keys(env: EnvBase) -> list:
-    """The entries a reset writes: observations and done flags (cached on the env)."""
-    keys = env.__dict__.get("_row_reset_keys")
+def _reset_keys(env: EnvBase) -> frozenset:
+    """The entries a reset writes: observations and done flags (in the env's cache, which spec changes clear)."""
+    keys = env._cache.get("_row_reset_keys")
     if keys is None:
-        keys = [*env.full_observation_spec.keys(True, True), *env.done_keys]
-        env.__dict__["_row_reset_keys"] = keys
+        keys = frozenset([*env.full_observation_spec.keys(True, True), *env.done_keys])
+        env._cache["_row_reset_keys"] = keys
     return keys
 
 

@@ -382,7 +382,8 @@ class LDGBAProduct(Transform):
         if not self.__dict__["_built_for_env"]:  # the env's specs may not have been computed yet
             self._setup()
         t = self._t
-        z0 = t.initial[self._labels(require(tensordict_reset, self.label_key, "LDGBAProduct", "the label bitmask"))]
+        labels = require(tensordict_reset, self.label_key, "LDGBAProduct", "the label bitmask")
+        z0 = _rows(t.initial, self._labels(labels))
         if t.num_visited > 1:
             q = keep_unreset(tensordict, self.q_key, torch.div(z0, t.num_visited, rounding_mode="floor"))
             z0 = q * t.num_visited + keep_unreset(tensordict, self.visited_key, torch.zeros_like(z0))
