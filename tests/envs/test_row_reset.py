@@ -208,7 +208,13 @@ def test_collector_batches_are_torchrls():
 
 def test_row_resets_need_row_local_transforms():
     class Opaque(ObservationWindow):
+        """Declares no row resets, and checks it is reset on the whole batch (as one with per-env buffers)."""
+
         resets_rows = False
+
+        def _reset(self, tensordict, tensordict_reset):
+            assert tensordict_reset.batch_size == self.parent.batch_size
+            return super()._reset(tensordict, tensordict_reset)
 
     assert resets_rows(_transforms("task2", "q"))
     assert not resets_rows(Compose(LDGBAProduct(authors_automaton("task2")), Opaque(WINDOW)))
@@ -218,5 +224,12 @@ def test_row_resets_need_row_local_transforms():
     reference = TransformedEnv(
         _world(32, 0), Compose(LDGBAProduct(authors_automaton("task2")), ObservationWindow(WINDOW))
     )
+    for a, b in zip(*(_run(e, actions)[1] for e in (env, reference)), strict=True):
+        _assert_same(a, b)
+    # Appending one to a stack that already reset by rows switches it to TorchRL's reset too.
+    env, reference = row_reset_env(seed=3), torchrl_reset_env(seed=3)
+    _run(env, actions[:2]), _run(reference, actions[:2])
+    env.append_transform(Opaque(2, out_key="short_window"))
+    reference.append_transform(ObservationWindow(2, out_key="short_window"))
     for a, b in zip(*(_run(e, actions)[1] for e in (env, reference)), strict=True):
         _assert_same(a, b)

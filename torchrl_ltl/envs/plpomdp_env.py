@@ -190,7 +190,7 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
             )
         if self.validate_actions:
             low, high = torch.aminmax(action)
-            if low.item() < 0 or high.item() >= self.num_actions:
+            if not ((low >= 0) & (high < self.num_actions)).item():
                 bad = action[(action < 0) | (action >= self.num_actions)][:5].tolist()
                 raise ConfigError(
                     f"actions {bad} are out of range: this world has {self.num_actions} actions "

@@ -109,8 +109,11 @@ class RowResetEnv(TransformedEnv):
     """
 
     def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
-        base = self.base_env
-        if getattr(base, "_reset_rows", None) is not None and resets_rows(self.transform):
+        by_rows = self._cache.get("_resets_rows")
+        if by_rows is None:  # cached: the env's cache is cleared whenever its transforms change
+            by_rows = getattr(self.base_env, "_reset_rows", None) is not None and resets_rows(self.transform)
+            self._cache["_resets_rows"] = by_rows
+        if by_rows:
             out = reset_done_rows(self, tensordict, self._reset_rows)
             if out is not None:
                 return out
