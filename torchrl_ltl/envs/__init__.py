@@ -4,6 +4,7 @@ and the product envs (world × task automaton × the agent's memories) built in 
 from __future__ import annotations
 
 from ._office_layout import OBSERVATION_SETTINGS, OFFICE_APS, OFFICE_LAYOUT, OfficeLayout
+from ._sparse import IndexedNames, SparseTable
 from .gridworld import ACTIONS, DEFAULT_LEGEND, DYNAMIC_MODELS, MAX_TABLE_BYTES, MOVES, Cell, GridWorld, dynamic_events
 from .gym_adapter import GYM_IDS, PLPOMDPGymEnv, make_paper_gym_env, register_gym_envs
 from .hold import HoldWrapper, has_hold_input, steps_rows_apart
@@ -20,7 +21,7 @@ from .office import (
     office_setting,
 )
 from .paper import GOAL_MAP, PAPER_GRIDWORLDS, TASK_MAP, PaperSetting, paper_gridworld, paper_setting
-from .plpomdp import PLPOMDP, PROBABILITY_TOLERANCE
+from .plpomdp import MAX_DENSE_VIEW_BYTES, PLPOMDP, PROBABILITY_TOLERANCE
 from .plpomdp_env import PLPOMDPEnv
 from .product_env import HISTORY_KINDS, make_product_env, make_warehouse_env
 from .warehouse import (
@@ -49,6 +50,8 @@ __all__ = [
     "GridWorld",
     "HISTORY_KINDS",
     "HoldWrapper",
+    "IndexedNames",
+    "MAX_DENSE_VIEW_BYTES",
     "MAX_TABLE_BYTES",
     "MOVES",
     "OBSERVATION_SETTINGS",
@@ -68,6 +71,7 @@ __all__ = [
     "PLPOMDPGymEnv",
     "PROBABILITY_TOLERANCE",
     "PaperSetting",
+    "SparseTable",
     "TASK_MAP",
     "WAREHOUSE_ACTIONS",
     "WAREHOUSE_LEGEND",

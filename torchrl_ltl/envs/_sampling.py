@@ -85,6 +85,9 @@ class CategoricalTable:
 class WorldSampler:
     """Draws of one :class:`~torchrl_ltl.envs.PLPOMDP` for a batch of rows: what the env and its adapters share.
 
+    The tables are built from the model's dense tables, or straight from its
+    :class:`~torchrl_ltl.envs.SparseTable` s when it is sparse (the same tables, bit for bit, for the same rows).
+
     Args:
         model: the world.
         device: where the tables live.
@@ -102,14 +105,26 @@ class WorldSampler:
         self.num_states = model.num_states
         self.num_actions = model.num_actions
         self.observation_needs_action = model.observation_depends_on_action
-        self.transitions = CategoricalTable(model.transitions.reshape(-1, model.num_states)).to(device)
-        self.observations = CategoricalTable(model.observations.reshape(-1, model.num_observations)).to(device)
-        self.reset_observations = CategoricalTable(model.reset_observations()).to(device)
+        # A sparse model's rewards are per arrival ([S]); a dense model's are R(s, a, s') ([S * A * S]).
+        self.reward_on_arrival = getattr(model, "is_sparse", False)
+        if self.reward_on_arrival:
+            self.transitions = CategoricalTable(*_support(model.sparse_transitions())).to(device)
+            self.observations = CategoricalTable(*_support(model.sparse_observations())).to(device)
+            if self.observation_needs_action:
+                self.reset_observations = CategoricalTable(*_support(model.sparse_reset_observations())).to(device)
+            else:
+                self.reset_observations = self.observations
+            rewards = model.arrival_rewards
+        else:
+            self.transitions = CategoricalTable(model.transitions.reshape(-1, model.num_states)).to(device)
+            self.observations = CategoricalTable(model.observations.reshape(-1, model.num_observations)).to(device)
+            self.reset_observations = CategoricalTable(model.reset_observations()).to(device)
+            rewards = model.rewards
         label_values, label_probs = model.label_distribution()
         self.labels = CategoricalTable(label_probs, label_values).to(device)
         self.initial = CategoricalTable(model.initial.unsqueeze(0)).to(device)
         self.features = model.features.to(device)
-        self.rewards = None if model.rewards is None else model.rewards.reshape(-1).to(torch.float32).to(device)
+        self.rewards = None if rewards is None else rewards.reshape(-1).to(torch.float32).to(device)
 
     def reset(self, uniform: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(s0, o, label)`` long ``[N]`` each, from ``uniform`` ``[3, N]``."""
@@ -131,5 +146,12 @@ class WorldSampler:
         label = self.labels.sample(next_state, uniform[2])
         reward = None
         if self.rewards is not None:
-            reward = self.rewards.index_select(0, rows * self.num_states + next_state)
+            flat = next_state if self.reward_on_arrival else rows * self.num_states + next_state
+            reward = self.rewards.index_select(0, flat)
         return next_state, observation, label, reward
+
+
+def _support(table) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(probs [R, K], values [R, K])`` of a :class:`~torchrl_ltl.envs.SparseTable`, as CategoricalTable takes them."""
+    index, probs = table.flat()
+    return probs, index

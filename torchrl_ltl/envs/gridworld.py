@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any, Union
 
+import numpy as np
 import torch
 
 from ..errors import ConfigError, MalformedMapError, ProbabilityError
+from ._sparse import LazyNames, SparseTable
 from .plpomdp import PLPOMDP, PROBABILITY_TOLERANCE
 
 __all__ = [
@@ -17,9 +20,12 @@ __all__ = [
     "Cell",
     "DEFAULT_LEGEND",
     "DYNAMIC_MODELS",
+    "FEATURE_KINDS",
     "GridWorld",
+    "MAX_AUTO_DENSE_BYTES",
     "MAX_TABLE_BYTES",
     "MOVES",
+    "TABLE_KINDS",
     "dynamic_events",
 ]
 
@@ -38,9 +44,18 @@ MOVES = frozenset({(-1, 0), (1, 0), (0, -1), (0, 1), (0, 0)})
 #: (an event occurs at its own cells w.p. p, and at the other events' cells w.p. 1 - p), ``suppress``
 #: the authors' code (the own event w.p. p, no event w.p. 1 - p).
 DYNAMIC_MODELS = ("swap", "suppress")
-#: Largest dense model :class:`GridWorld` builds by default (transitions ``[S, A, S]`` and observations ``[S, S]``,
-#: float64): 4 GiB, a 60 x 60 map uses 0.5 GiB.
+#: Largest dense table :class:`GridWorld` allocates (transitions ``[S, A, S]`` and observations ``[S, S]`` in
+#: float64 with ``tables="dense"``, one-hot features ``[S, rows + cols]`` in float32): 4 GiB; a bigger one
+#: is refused before anything is allocated.
 MAX_TABLE_BYTES = 4 * 2**30
+#: Largest dense model ``tables="auto"`` builds (256 MiB: about 2,500 cells with 4 actions, a 50 x 50 map); a
+#: larger map gets sparse tables and, with ``features="auto"``, coordinate features.
+MAX_AUTO_DENSE_BYTES = 2**28
+#: ``tables=``: ``"dense"`` tensors, :class:`~torchrl_ltl.envs.SparseTable` s, or ``"auto"`` by size.
+TABLE_KINDS = ("auto", "dense", "sparse")
+#: ``features=``: ``"onehot"`` row ++ column (``F = rows + cols``), ``"coordinates"`` ``(row, col)`` scaled
+#: to ``[0, 1]`` (``F = 2``), or ``"auto"``: one-hot on maps small enough for dense tables, else coordinates.
+FEATURE_KINDS = ("auto", "onehot", "coordinates")
 
 LabelSpec = Union[str, Sequence[str], Mapping[Any, float]]  # noqa: UP007 (a runtime alias on Python 3.10)
 
@@ -161,6 +176,20 @@ def _probability(name: str, value: float) -> float:
     return float(value)
 
 
+class _CellNames(LazyNames):
+    """``"(r,c)"`` of each state of a large map, made on demand."""
+
+    def __init__(self, positions: torch.Tensor, cols: int) -> None:
+        self.positions, self.cols = positions, cols
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    def name(self, i: int) -> str:
+        r, c = divmod(int(self.positions[i]), self.cols)
+        return f"({r},{c})"
+
+
 class GridWorld:
     """A grid world built from an ASCII map: the paper's motion and observation noise, labels from a legend.
 
@@ -175,9 +204,15 @@ class GridWorld:
       exact. Traps are absorbing.
     * Observation: the true cell w.p. ``observe_correct``; the rest shared equally by the 3×3 neighbours
       (diagonals included) inside the grid and not obstacles (all of it on the true cell if none).
-      Features: one-hot row ++ one-hot column (``F = rows + cols``).
+    * Features (:data:`FEATURE_KINDS`): one-hot row ++ one-hot column (``F = rows + cols``), or the
+      cell's ``(row, col)`` scaled to ``[0, 1]`` (``F = 2``) on large maps.
     * Labels: each cell's :class:`Cell` distribution; ``aps`` are all propositions of the legend, sorted,
       unless given.
+
+    The tables are built with tensor ops over the whole grid (no loop per cell). Maps whose dense tables
+    fit :data:`MAX_AUTO_DENSE_BYTES` get dense tensors, larger ones :class:`~torchrl_ltl.envs.SparseTable`
+    s (``tables``): a 1000 × 1000 map builds in seconds (``benchmarks/large_grid.py``). Both give the
+    same sampler tables and episodes for the same map.
 
     Args:
         grid: the map.
@@ -193,14 +228,17 @@ class GridWorld:
         metadata: extra read-only information for ``model.metadata`` (which always has ``"grid"``: this).
         actions: ``(name, (d_row, d_col))`` pairs, one per action in action-id order; each move is one
             of :data:`MOVES`. Default :data:`ACTIONS`.
-        max_table_bytes: the largest dense model to allocate (:data:`MAX_TABLE_BYTES`); a bigger map is refused
-            before anything is allocated.
+        max_table_bytes: the largest dense table to allocate (:data:`MAX_TABLE_BYTES`): dense transition and
+            observation tables, one-hot features; a bigger map is refused before anything is allocated.
+        tables: ``"auto"`` (dense up to :data:`MAX_AUTO_DENSE_BYTES`, else sparse), ``"dense"`` or ``"sparse"``.
+        features: ``"auto"`` (one-hot where ``tables="auto"`` would be dense, else coordinates),
+            ``"onehot"`` or ``"coordinates"``.
 
     Raises:
         MalformedMapError: unknown character, ragged rows, no cell to stand on, a start or reward naming
             a character the legend or map lacks, an ``aps`` list missing a proposition of the legend, a map whose
-            dense tables exceed ``max_table_bytes``.
-        ConfigError: a malformed ``actions`` list.
+            dense tables or one-hot features exceed ``max_table_bytes``.
+        ConfigError: a malformed ``actions`` list, an unknown ``tables`` or ``features`` kind.
 
     Examples:
         >>> world = GridWorld('''
@@ -214,6 +252,14 @@ class GridWorld:
         >>> print(world.render(world.state((1, 2))))
         a . B
         . . @
+
+        A million cells, with sparse tables and coordinate features:
+
+        >>> large = GridWorld("a" + "." * 999 + "\\n" + ("." * 1000 + "\\n") * 999, {"a": Cell("a")})
+        >>> large.model.is_sparse, large.model.num_states, large.model.num_features, large.tables
+        (True, 1000000, 2, 'sparse')
+        >>> large.model.sparse_transitions().width, large.cells[1001]
+        (3, (1, 1))
     """
 
     def __init__(
@@ -229,6 +275,8 @@ class GridWorld:
         metadata: Mapping[str, Any] | None = None,
         actions: Sequence[tuple[str, tuple[int, int]]] = ACTIONS,
         max_table_bytes: int = MAX_TABLE_BYTES,
+        tables: str = "auto",
+        features: str = "auto",
     ) -> None:
         self.actions = self._parse_actions(actions)
         self.legend = self._parse_legend(legend)
@@ -236,26 +284,29 @@ class GridWorld:
         self.shape = (len(self.grid), len(self.grid[0]))
         self.move_success = _probability("move_success", move_success)
         self.observe_correct = _probability("observe_correct", observe_correct)
-        self.cells = tuple(
-            (r, c) for r, row in enumerate(self.grid) for c, ch in enumerate(row) if not self.legend[ch].obstacle
-        )
-        if not self.cells:
-            raise MalformedMapError("the map has no cell an agent can stand on: every cell is an obstacle.")
-        self._check_size(max_table_bytes)
-        self._state = {cell: s for s, cell in enumerate(self.cells)}
+        self._index_cells()
+        self.tables, self.features = self._resolve_kinds(tables, features, max_table_bytes)
         self.aps = self._resolve_aps(aps)
         self.start = start
+        sparse = self.tables == "sparse"
+        transitions, observations = self._transitions(), self._observations()
+        if not sparse:
+            transitions, observations = transitions.to_dense(), observations.to_dense()
+        if sparse:
+            names = _CellNames(self._positions, self.shape[1])
+        else:
+            names = tuple(f"({r},{c})" for r, c in self.cells)
         self.model = PLPOMDP(
-            self._transitions(),
-            self._observations(),
-            {s: dict(self._cell(cell).distribution) for s, cell in enumerate(self.cells)},
+            transitions,
+            observations,
+            self._labels(),
             self._initial(start),
             self._features(),
             aps=self.aps,
             rewards=self._rewards(rewards),
             action_names=tuple(name for name, _ in self.actions),
-            observation_names=tuple(f"({r},{c})" for r, c in self.cells),
-            state_names=tuple(f"({r},{c})" for r, c in self.cells),
+            observation_names=names,
+            state_names=names,
             metadata={**(metadata or {}), "grid": self},
         )
 
@@ -299,6 +350,7 @@ class GridWorld:
         return merged
 
     def _parse_grid(self, grid: str) -> list[str]:
+        """The rows, checked; also sets ``_codes``: long ``[rows, cols]``, each cell's index in ``_symbols``."""
         if not isinstance(grid, str):
             raise MalformedMapError(f"the map must be a string, one line per row, got {type(grid).__name__}.")
         rows = ["".join(line.split()) for line in grid.splitlines()]
@@ -311,16 +363,65 @@ class GridWorld:
                     f"ragged map: row {r} ({row!r}) has {len(row)} cells but row 0 ({rows[0]!r}) has "
                     f"{len(rows[0])}; every row must have the same number of cells."
                 )
-            for c, ch in enumerate(row):
-                if ch not in self.legend:
-                    raise MalformedMapError(
-                        f"unknown character {ch!r} at row {r}, column {c}; the legend knows "
-                        f"{sorted(self.legend)}. Add it, e.g. legend={{{ch!r}: Cell({ch!r})}}."
-                    )
+        # One code point per cell, looked up in the sorted legend characters all at once.
+        self._symbols = tuple(sorted(self.legend))
+        points = np.frombuffer("".join(rows).encode("utf-32-le"), dtype=np.uint32)
+        known = np.array([ord(ch) for ch in self._symbols], dtype=np.uint32)
+        codes = np.searchsorted(known, points).clip(max=len(known) - 1)
+        unknown = known[codes] != points
+        if unknown.any():
+            r, c = divmod(int(unknown.argmax()), len(rows[0]))
+            ch = rows[r][c]
+            raise MalformedMapError(
+                f"unknown character {ch!r} at row {r}, column {c}; the legend knows "
+                f"{sorted(self.legend)}. Add it, e.g. legend={{{ch!r}: Cell({ch!r})}}."
+            )
+        self._codes = torch.from_numpy(codes.astype(np.int64)).reshape(len(rows), len(rows[0]))
         return rows
 
+    def _index_cells(self) -> None:
+        """The free cells: flat positions ``[S]`` (row-major), and the state id of each position (``-1``: obstacle)."""
+        obstacle = torch.tensor([self.legend[ch].obstacle for ch in self._symbols])
+        trap = torch.tensor([self.legend[ch].trap for ch in self._symbols])
+        flat = self._codes.reshape(-1)
+        self._free = ~obstacle[flat]
+        self._positions = self._free.nonzero().squeeze(-1)
+        if not len(self._positions):
+            raise MalformedMapError("the map has no cell an agent can stand on: every cell is an obstacle.")
+        self._state_ids = torch.full((flat.numel(),), -1, dtype=torch.long)
+        self._state_ids[self._positions] = torch.arange(len(self._positions))
+        self._state_codes = flat[self._positions]  # [S]: each state's index in _symbols
+        self._trap = trap[self._state_codes]
+
+    def _resolve_kinds(self, tables: str, features: str, limit: int) -> tuple[str, str]:
+        if tables not in TABLE_KINDS:
+            raise ConfigError(f"tables={tables!r} is not one of {list(TABLE_KINDS)}.")
+        if features not in FEATURE_KINDS:
+            raise ConfigError(f"features={features!r} is not one of {list(FEATURE_KINDS)}.")
+        states, (rows, cols) = len(self._positions), self.shape
+        dense_bytes = 8 * states * states * (len(self.actions) + 1)
+        large = dense_bytes > MAX_AUTO_DENSE_BYTES
+        tables = ("sparse" if large else "dense") if tables == "auto" else tables
+        features = ("coordinates" if large else "onehot") if features == "auto" else features
+        if tables == "dense" and dense_bytes > limit:
+            raise MalformedMapError(
+                f"a {rows}x{cols} map ({states:,} free cells) needs {dense_bytes / 2**30:,.1f} GiB for "
+                f"its dense transition and observation tables, above max_table_bytes={limit:,} "
+                f"({limit / 2**30:.1f} GiB); use tables='sparse' (or 'auto'), a smaller map, or raise "
+                f"max_table_bytes if the machine has the memory."
+            )
+        onehot_bytes = 4 * states * (rows + cols)
+        if features == "onehot" and onehot_bytes > limit:
+            raise MalformedMapError(
+                f"one-hot features of a {rows}x{cols} map ({states:,} free cells, F = {rows + cols:,}) need "
+                f"{onehot_bytes / 2**30:,.1f} GiB, above max_table_bytes={limit:,} ({limit / 2**30:.1f} GiB), "
+                f"and every step would emit {rows + cols:,} floats per env; use features='coordinates' (or 'auto')."
+            )
+        return tables, features
+
     def _resolve_aps(self, aps: Sequence[str] | None) -> tuple[str, ...]:
-        used = set().union(*(self.legend[ch].propositions for row in self.grid for ch in row))
+        used_codes = torch.unique(self._codes).tolist()
+        used = set().union(*(self.legend[self._symbols[i]].propositions for i in used_codes))
         declared = set().union(*(cell.propositions for cell in self.legend.values()))
         if aps is None:
             return tuple(sorted(declared))
@@ -332,6 +433,12 @@ class GridWorld:
         return tuple(aps)
 
     # --- queries -------------------------------------------------------------------------------------
+    @cached_property
+    def cells(self) -> tuple[tuple[int, int], ...]:
+        """``(row, col)`` of each state id (made on first use on large maps)."""
+        rows, cols = (self._positions // self.shape[1]).tolist(), (self._positions % self.shape[1]).tolist()
+        return tuple(zip(rows, cols, strict=True))
+
     def _cell(self, cell: tuple[int, int]) -> Cell:
         return self.legend[self.symbol(cell)]
 
@@ -342,96 +449,118 @@ class GridWorld:
 
     def state(self, cell: tuple[int, int]) -> int:
         """The state id of the non-obstacle cell ``(row, col)``."""
-        try:
-            return self._state[tuple(cell)]
-        except (KeyError, TypeError):
-            raise MalformedMapError(
-                f"{cell!r} is not a cell an agent can stand on in this {self.shape[0]}×{self.shape[1]} map "
-                f"(outside the grid or an obstacle)."
-            ) from None
+        rows, cols = self.shape
+        if _is_cell(cell) and 0 <= cell[0] < rows and 0 <= cell[1] < cols:
+            state = int(self._state_ids[cell[0] * cols + cell[1]])
+            if state >= 0:
+                return state
+        raise MalformedMapError(
+            f"{cell!r} is not a cell an agent can stand on in this {rows}×{cols} map (outside the grid or an obstacle)."
+        )
+
+    def _states_of(self, symbol: str) -> torch.Tensor:
+        """long ``[n]``: the states drawn with ``symbol``, in order."""
+        if symbol not in self.legend:
+            return torch.zeros(0, dtype=torch.long)
+        return (self._state_codes == self._symbols.index(symbol)).nonzero().squeeze(-1)
 
     def cells_of(self, symbol: str) -> tuple[tuple[int, int], ...]:
         """The cells drawn with ``symbol``, row-major."""
-        return tuple(cell for cell in self.cells if self.symbol(cell) == symbol)
+        positions = self._positions[self._states_of(symbol)]
+        cols = self.shape[1]
+        return tuple(zip((positions // cols).tolist(), (positions % cols).tolist(), strict=True))
 
     def render(self, state: int | None = None, marker: str = "@") -> str:
         """The map as text, with ``marker`` on the cell of ``state``; one space between cells."""
         rows = [list(row) for row in self.grid]
         if state is not None:
-            r, c = self.cells[int(state)]
+            r, c = divmod(int(self._positions[int(state)]), self.shape[1])
             rows[r][c] = marker
         return "\n".join(" ".join(row) for row in rows)
 
     # --- tables --------------------------------------------------------------------------------------
-    def _check_size(self, limit: int) -> None:
-        # The model's tables are dense: transitions [S, A, S] and observations [S, S] in float64.
-        states = len(self.cells)
-        needed = 8 * states * states * (len(self.actions) + 1)
-        if needed > limit:
-            raise MalformedMapError(
-                f"a {self.shape[0]}x{self.shape[1]} map ({states:,} free cells) needs {needed / 2**30:,.1f} GiB for "
-                f"its dense transition and observation tables, above max_table_bytes={limit:,} "
-                f"({limit / 2**30:.1f} GiB); use a smaller map, or raise max_table_bytes if the machine has the memory."
-            )
+    def _neighbour(self, dr: int, dc: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """For every state: the state one ``(dr, dc)`` away, and whether that cell is free (inside, no obstacle)."""
+        (rows, cols), positions = self.shape, self._positions
+        r, c = positions // cols + dr, positions % cols + dc
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        target = (r.clamp(0, rows - 1) * cols + c.clamp(0, cols - 1)) if (dr, dc) != (0, 0) else positions
+        ok = inside & self._free[target]
+        return torch.where(ok, self._state_ids[target], -1), ok
 
-    def _free(self, r: int, c: int) -> bool:
-        return 0 <= r < self.shape[0] and 0 <= c < self.shape[1] and not self.legend[self.grid[r][c]].obstacle
-
-    def _transitions(self) -> torch.Tensor:
-        num = len(self.cells)
-        table = torch.zeros(num, len(self.actions), num, dtype=torch.float64)
+    def _transitions(self) -> SparseTable:
+        states = torch.arange(len(self._positions))
         side = _rest(self.move_success) / 2
-        for s, (r, c) in enumerate(self.cells):
-            if self._cell((r, c)).trap:
-                table[s, :, s] = 1.0
-                continue
-            for a, (_, (dr, dc)) in enumerate(self.actions):
-                # Perpendicular moves of (dr, dc) are (dc, dr) and (-dc, -dr); those of a stay are stays.
-                for (mr, mc), p in (((dr, dc), self.move_success), ((dc, dr), side), ((-dc, -dr), side)):
-                    target = (r + mr, c + mc) if self._free(r + mr, c + mc) else (r, c)
-                    table[s, a, self._state[target]] += p
-        return table
+        index, probs = [], []
+        for _, (dr, dc) in self.actions:
+            # Perpendicular moves of (dr, dc) are (dc, dr) and (-dc, -dr); those of a stay are stays.
+            for (mr, mc), p in (((dr, dc), self.move_success), ((dc, dr), side), ((-dc, -dr), side)):
+                target, ok = self._neighbour(mr, mc)
+                index.append(torch.where(ok, target, states))
+                probs.append(torch.full((len(states),), p, dtype=torch.float64))
+        index = torch.stack(index, -1).reshape(len(states), len(self.actions), 3)
+        probs = torch.stack(probs, -1).reshape(len(states), len(self.actions), 3)
+        # Traps are absorbing: every action stays w.p. exactly 1.
+        index[self._trap] = states[self._trap, None, None]
+        probs[self._trap] = torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64)
+        return SparseTable(index, probs, len(states))
 
-    def _observations(self) -> torch.Tensor:
-        num = len(self.cells)
-        table = torch.zeros(num, num, dtype=torch.float64)
-        for s, (r, c) in enumerate(self.cells):
-            neighbours = [
-                self._state[(r + dr, c + dc)]
-                for dr in (-1, 0, 1)
-                for dc in (-1, 0, 1)
-                if (dr, dc) != (0, 0) and self._free(r + dr, c + dc)
-            ]
-            if neighbours:
-                table[s, s] = self.observe_correct
-                table[s, neighbours] = _rest(self.observe_correct) / len(neighbours)
-            else:
-                table[s, s] = 1.0
-        return table
+    def _observations(self) -> SparseTable:
+        states = torch.arange(len(self._positions))
+        offsets = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
+        targets, ok = zip(*(self._neighbour(dr, dc) for dr, dc in offsets), strict=True)
+        ok = torch.stack(ok, -1)
+        count = ok.sum(-1, keepdim=True)
+        # Tensor / tensor: a scalar numerator would be applied as a reciprocal product, off by an ulp.
+        divisor = count.clamp(min=1).double()
+        share = torch.where(ok, torch.full_like(divisor, _rest(self.observe_correct)) / divisor, 0.0)
+        own = torch.full(count.shape, self.observe_correct, dtype=torch.float64).masked_fill_(count == 0, 1.0)
+        index = torch.cat([states[:, None], torch.where(ok, torch.stack(targets, -1), 0)], -1)
+        return SparseTable(index, torch.cat([own, share], -1), len(states))
+
+    def _labels(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(values [S, K], probs [S, K])``: each state's label distribution, from its character's :class:`Cell`."""
+        bit = {p: 1 << i for i, p in enumerate(self.aps)}
+        width = max(len(self.legend[ch].distribution) for ch in self._symbols)
+        values = torch.zeros(len(self._symbols), width, dtype=torch.long)
+        probs = torch.zeros(len(self._symbols), width, dtype=torch.float64)
+        for i, ch in enumerate(self._symbols):
+            for k, (label, p) in enumerate(self.legend[ch].distribution):
+                values[i, k] = sum(bit[name] for name in label) if all(name in bit for name in label) else -1
+                probs[i, k] = p
+        used = torch.zeros(len(self._symbols), dtype=torch.bool)
+        used[torch.unique(self._state_codes)] = True
+        if ((values < 0) & (probs > 0) & used[:, None]).any():
+            raise MalformedMapError(f"the legend emits propositions outside aps {list(self.aps)}.")
+        values = values.clamp(min=0)
+        return values[self._state_codes], probs[self._state_codes]
 
     def _features(self) -> torch.Tensor:
-        rows, cols = self.shape
-        features = torch.zeros(len(self.cells), rows + cols)
-        for o, (r, c) in enumerate(self.cells):
-            features[o, r] = 1.0
-            features[o, rows + c] = 1.0
+        (rows, cols), positions = self.shape, self._positions
+        r, c = positions // cols, positions % cols
+        if self.features == "coordinates":
+            return torch.stack([r / max(rows - 1, 1), c / max(cols - 1, 1)], -1).to(torch.float32)
+        features = torch.zeros(len(positions), rows + cols)
+        states = torch.arange(len(positions))
+        features[states, r] = 1.0
+        features[states, rows + c] = 1.0
         return features
 
     def _initial(self, start: str | tuple[int, int] | Sequence[tuple[int, int]]) -> torch.Tensor:
-        if start == "free":
-            cells = [cell for cell in self.cells if not self._cell(cell).trap]
-            if not cells:
+        if isinstance(start, str) and start == "free":
+            states = (~self._trap).nonzero().squeeze(-1)
+            if not len(states):
                 raise MalformedMapError("start='free' but every cell an agent can stand on is a trap.")
         elif isinstance(start, str):
             if start not in self.legend:
                 raise MalformedMapError(
                     f"start={start!r} is neither 'free' nor a legend character {sorted(self.legend)}."
                 )
-            cells = list(self.cells_of(start))
-            if not cells:
+            states = self._states_of(start)
+            if not len(states):
                 raise MalformedMapError(f"start={start!r}: the legend has {start!r} but the map never uses it.")
         elif _is_cell(start):
-            cells = [tuple(start)]
+            states = torch.tensor([self.state(tuple(start))])
         else:
             cells = [tuple(cell) for cell in start] if all(_is_cell(cell) for cell in start) else None
             if not cells:
@@ -439,23 +568,24 @@ class GridWorld:
                     f"start={start!r} must be 'free', a legend character, a cell (row, col) of integers or a "
                     "non-empty list of cells."
                 )
-        initial = torch.zeros(len(self.cells), dtype=torch.float64)
-        initial[[self.state(cell) for cell in cells]] = 1.0 / len(cells)
+            states = torch.tensor([self.state(cell) for cell in cells])
+        initial = torch.zeros(len(self._positions), dtype=torch.float64)
+        initial[states] = 1.0 / len(states)
         return initial / initial.sum()
 
     def _rewards(self, rewards: Mapping[str, float] | None) -> torch.Tensor | None:
         if rewards is None:
             return None
-        per_state = torch.zeros(len(self.cells), dtype=torch.float64)
-        used = {ch for row in self.grid for ch in row}
+        per_state = torch.zeros(len(self._positions), dtype=torch.float64)
+        used = {self._symbols[i] for i in torch.unique(self._codes).tolist()}
         for symbol, value in rewards.items():
             if symbol not in used:
                 raise MalformedMapError(
                     f"rewards names {symbol!r}, which the map does not use (its characters: {sorted(used)})."
                 )
-            for cell in self.cells_of(symbol):
-                per_state[self.state(cell)] = float(value)
+            per_state[self._states_of(symbol)] = float(value)
         return per_state
 
     def __repr__(self) -> str:
-        return f"GridWorld({self.shape[0]}×{self.shape[1]}, states={len(self.cells)}, aps={self.aps})\n{self.render()}"
+        size = f"{self.shape[0]}×{self.shape[1]}, states={len(self._positions)}"
+        return f"GridWorld({size}, aps={self.aps})\n{self.render()}"

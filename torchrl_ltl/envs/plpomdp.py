@@ -10,11 +10,15 @@ import torch
 
 from ..automata.ldgba import MAX_PROPOSITIONS
 from ..errors import ConfigError, ProbabilityError, ShapeError, TooManyPropositionsError, UnknownPropositionError
+from ._sparse import IndexedNames, LazyNames, SparseTable
 
-__all__ = ["PLPOMDP", "PROBABILITY_TOLERANCE"]
+__all__ = ["MAX_DENSE_VIEW_BYTES", "PLPOMDP", "PROBABILITY_TOLERANCE"]
 
 #: How far a probability row may sum from 1.
 PROBABILITY_TOLERANCE = 1e-6
+#: Largest dense table a sparse model materialises when asked for ``transitions``, ``observations`` or
+#: ``rewards`` (1 GiB); a bigger one raises and points at the sparse accessors.
+MAX_DENSE_VIEW_BYTES = 2**30
 
 _FIELDS = (
     "transitions",
@@ -68,9 +72,29 @@ def _check_distribution(name: str, table: torch.Tensor, axes: Sequence[str]) -> 
         )
 
 
-def _names(kind: str, names: Sequence[str] | None, count: int, default: str) -> tuple[str, ...]:
+def _check_sparse_distribution(name: str, table: SparseTable, axes: Sequence[str]) -> None:
+    """Raises :class:`ProbabilityError` at the first row of ``table`` not summing to 1 (entries are checked by it)."""
+    sums = table.row_sums()
+    off = (sums - 1).abs() > PROBABILITY_TOLERANCE
+    if off.any():
+        index = [int(i) for i in off.nonzero()[0]]
+        raise ProbabilityError(
+            f"{name} row [{_where(index, axes[:-1])}] sums to {sums[tuple(index)].item():.7g}, not 1 (tolerance "
+            f"{PROBABILITY_TOLERANCE:g}) over its last axis ({axes[-1]}); normalise the row's probabilities."
+        )
+
+
+def _as_table(name: str, value: Any) -> torch.Tensor | SparseTable:
+    return value if isinstance(value, SparseTable) else _as_float(name, value)
+
+
+def _names(kind: str, names: Sequence[str] | None, count: int, default: str, lazy: bool = False):
     if names is None:
-        return tuple(f"{default}{i}" for i in range(count))
+        return IndexedNames(default, count) if lazy else tuple(f"{default}{i}" for i in range(count))
+    if isinstance(names, LazyNames):
+        if len(names) != count:
+            raise ShapeError(f"{kind} has {len(names)} names for {count} entries; give one name each.")
+        return names
     names = tuple(str(n) for n in names)
     if len(names) != count:
         raise ShapeError(f"{kind} lists {len(names)} names {list(names)} for {count} entries; give one name each.")
@@ -221,9 +245,14 @@ class PLPOMDP:
     not be modified in place. Probability and reward tables are kept in float64 so exact computations
     (value iteration) lose nothing; features are float32 (network input).
 
+    A large world keeps ``T`` and ``Ω`` as :class:`~torchrl_ltl.envs.SparseTable` s (a few successors per
+    row, see :attr:`is_sparse`); then ``features`` must be given, rewards are per arrival ``[S]``,
+    :meth:`sparse_transitions` / :meth:`sparse_observations` read the tables and the dense accessors
+    (:attr:`transitions`, :attr:`observations`) materialise only tables up to :data:`MAX_DENSE_VIEW_BYTES`.
+
     Args:
-        transitions: ``T``, ``[S, A, S]``.
-        observations: ``Ω``, ``[S, O]`` or action-dependent ``[S, A, O]``.
+        transitions: ``T``, ``[S, A, S]``: a dense tensor or a :class:`~torchrl_ltl.envs.SparseTable`.
+        observations: ``Ω``, ``[S, O]`` or action-dependent ``[S, A, O]``, dense or sparse as ``transitions``.
         labels: ``P_L`` in one of three forms: a dict ``{state: {label: probability}}`` whose labels are
             tuples of proposition names or int bitmasks (states left out emit the empty label ``()``);
             a pair ``(values [S, K] long bitmasks, probs [S, K])`` (as returned by :meth:`label_distribution`);
@@ -232,7 +261,8 @@ class PLPOMDP:
         features: ``[O, F]`` feature vector of each observation; default the one-hot identity ``[O, O]``.
         aps: names of the atomic propositions, in label-bit order (at most 16).
         rewards: optional ``R(s, a, s')``, any shape broadcastable to ``[S, A, S]`` (``[S]`` is a reward
-            for arriving in ``s'``); ``None`` means no reward of the world's own.
+            for arriving in ``s'``, the only shape a sparse model takes); ``None`` means no reward of the
+            world's own.
         action_names, observation_names, state_names: display names; default ``a0..``, ``o0..``, ``s0..``.
         metadata: free read-only information (a map builder, the paper's settings...).
 
@@ -253,6 +283,14 @@ class PLPOMDP:
         Traceback (most recent call last):
         ...
         torchrl_ltl.errors.ProbabilityError: initial sums to 0.9, not 1 (tolerance 1e-06) ...
+
+        The same world with sparse tables:
+
+        >>> from torchrl_ltl.envs import SparseTable
+        >>> sparse = PLPOMDP(SparseTable.from_dense(T), SparseTable.from_dense(torch.eye(2)),
+        ...                  {1: {("a",): 0.9, (): 0.1}}, [1.0, 0.0], torch.eye(2), aps=("a",))
+        >>> sparse.is_sparse, sparse.sparse_transitions().width, torch.equal(sparse.transitions, T)
+        (True, 2, True)
     """
 
     __slots__ = tuple(f"_{f}" for f in _FIELDS) + ("_label_values", "_label_probs")
@@ -272,7 +310,8 @@ class PLPOMDP:
         state_names: Sequence[str] | None = None,
         metadata: Mapping[str, Any] | None = None,
     ) -> None:
-        transitions = _as_float("transitions", transitions)
+        transitions = _as_table("transitions", transitions)
+        sparse = isinstance(transitions, SparseTable)
         if transitions.dim() != 3 or transitions.shape[0] < 1 or transitions.shape[1] < 1:
             raise ShapeError(f"transitions must have shape [S, A, S] with S, A >= 1, got {list(transitions.shape)}.")
         num_states, num_actions = transitions.shape[:2]
@@ -281,9 +320,16 @@ class PLPOMDP:
                 f"transitions must have shape [S, A, S]; got {list(transitions.shape)}, whose last axis "
                 f"({transitions.shape[2]}) differs from its first ({num_states})."
             )
-        _check_distribution("transitions", transitions, ("s", "a", "s'"))
+        check = _check_sparse_distribution if sparse else _check_distribution
+        check("transitions", transitions, ("s", "a", "s'"))
 
-        observations = _as_float("observations", observations)
+        observations = _as_table("observations", observations)
+        if isinstance(observations, SparseTable) != sparse:
+            raise ConfigError(
+                "transitions and observations must both be dense tensors or both SparseTables, got "
+                f"{type(transitions).__name__} and {type(observations).__name__}; convert one with "
+                "SparseTable.from_dense(...) or .to_dense()."
+            )
         if observations.dim() == 2 and observations.shape[0] == num_states:
             axes = ("s'", "o")
         elif observations.dim() == 3 and observations.shape[:2] == (num_states, num_actions):
@@ -295,7 +341,7 @@ class PLPOMDP:
             )
         if observations.shape[-1] < 1:
             raise ShapeError("observations must have at least one observation (O >= 1), got O = 0.")
-        _check_distribution("observations", observations, axes)
+        check("observations", observations, axes)
         num_observations = observations.shape[-1]
 
         initial = _as_float("initial", initial)
@@ -304,6 +350,11 @@ class PLPOMDP:
         _check_distribution("initial", initial, ("s",))
 
         if features is None:
+            if sparse:
+                raise ConfigError(
+                    f"a sparse model needs features: the default one-hot identity would be [O, O] = "
+                    f"[{num_observations:,}, {num_observations:,}]; pass features [O, F], e.g. cell coordinates."
+                )
             features = torch.eye(num_observations)
         features = _as_float("features", features)
         if features.dim() != 2 or features.shape[0] != num_observations or features.shape[1] < 1:
@@ -316,16 +367,22 @@ class PLPOMDP:
 
         if rewards is not None:
             rewards = _as_float("rewards", rewards)
-            try:
-                rewards = torch.broadcast_to(rewards, transitions.shape).clone()
-            except RuntimeError as err:
+            if sparse and rewards.shape != (num_states,):
                 raise ShapeError(
-                    f"rewards of shape {list(rewards.shape)} do not broadcast to [S, A, S] = "
-                    f"{list(transitions.shape)}; use [S, A, S], [A, S] or [S] (a reward for arriving in s')."
-                ) from err
+                    f"a sparse model takes rewards as [S={num_states}] (a reward for arriving in s'), got "
+                    f"{list(rewards.shape)}; give dense transitions for a reward R(s, a, s') of another shape."
+                )
+            if not sparse:
+                try:
+                    rewards = torch.broadcast_to(rewards, transitions.shape).clone()
+                except RuntimeError as err:
+                    raise ShapeError(
+                        f"rewards of shape {list(rewards.shape)} do not broadcast to [S, A, S] = "
+                        f"{list(transitions.shape)}; use [S, A, S], [A, S] or [S] (a reward for arriving in s')."
+                    ) from err
             if not torch.isfinite(rewards).all():
                 index = [int(i) for i in (~torch.isfinite(rewards)).nonzero()[0]]
-                where = _where(index, ("s", "a", "s'"))
+                where = _where(index, ("s", "a", "s'") if not sparse else ("s'",))
                 raise ConfigError(f"rewards[{where}] is not finite; rewards must be finite.")
 
         aps = _check_aps(aps)
@@ -340,8 +397,12 @@ class PLPOMDP:
         set_(self, "_aps", aps)
         set_(self, "_rewards", rewards)
         set_(self, "_action_names", _names("action_names", action_names, num_actions, "a"))
-        set_(self, "_observation_names", _names("observation_names", observation_names, num_observations, "o"))
-        set_(self, "_state_names", _names("state_names", state_names, num_states, "s"))
+        set_(
+            self,
+            "_observation_names",
+            _names("observation_names", observation_names, num_observations, "o", lazy=sparse),
+        )
+        set_(self, "_state_names", _names("state_names", state_names, num_states, "s", lazy=sparse))
         set_(self, "_metadata", MappingProxyType(dict(metadata or {})))
 
     def __getstate__(self) -> dict[str, Any]:
@@ -361,14 +422,56 @@ class PLPOMDP:
 
     # --- tables -------------------------------------------------------------------------------------
     @property
+    def is_sparse(self) -> bool:
+        """True when the tables are :class:`~torchrl_ltl.envs.SparseTable` s (large worlds)."""
+        return isinstance(self._transitions, SparseTable)
+
+    def _dense(self, name: str, table: SparseTable | torch.Tensor, accessor: str) -> torch.Tensor:
+        if not isinstance(table, SparseTable):
+            return table
+        if table.dense_nbytes() > MAX_DENSE_VIEW_BYTES:
+            raise ConfigError(
+                f"this model stores {name} sparsely: as a dense {list(table.shape)} float64 tensor it would need "
+                f"{table.dense_nbytes() / 2**30:,.1f} GiB (above MAX_DENSE_VIEW_BYTES = "
+                f"{MAX_DENSE_VIEW_BYTES / 2**30:g} GiB); read it with model.{accessor}() instead."
+            )
+        return table.to_dense()
+
+    @property
     def transitions(self) -> torch.Tensor:
-        """``T(s, a, s')``, float64 ``[S, A, S]``."""
-        return self._transitions
+        """``T(s, a, s')``, float64 ``[S, A, S]``.
+
+        Of a sparse model, a dense copy made on each access (up to :data:`MAX_DENSE_VIEW_BYTES`, else
+        :class:`~torchrl_ltl.errors.ConfigError`); :meth:`sparse_transitions` works for every model.
+        """
+        return self._dense("transitions", self._transitions, "sparse_transitions")
 
     @property
     def observations(self) -> torch.Tensor:
-        """``Ω(s', o)`` float64 ``[S, O]``, or ``Ω(s', a, o)`` ``[S, A, O]``."""
-        return self._observations
+        """``Ω(s', o)`` float64 ``[S, O]``, or ``Ω(s', a, o)`` ``[S, A, O]`` (dense; see :attr:`transitions`)."""
+        return self._dense("observations", self._observations, "sparse_observations")
+
+    def sparse_transitions(self) -> SparseTable:
+        """``T`` as a :class:`~torchrl_ltl.envs.SparseTable` ``[S, A, S]`` (of a dense model, made on each call)."""
+        return self._sparse(self._transitions)
+
+    def sparse_observations(self) -> SparseTable:
+        """``Ω`` as a :class:`~torchrl_ltl.envs.SparseTable` ``[S, O]`` or ``[S, A, O]``."""
+        return self._sparse(self._observations)
+
+    def sparse_reset_observations(self) -> SparseTable:
+        """:meth:`reset_observations` as a :class:`~torchrl_ltl.envs.SparseTable` ``[S, O]``."""
+        table = self.sparse_observations()
+        if not self.observation_depends_on_action:
+            return table
+        # The average over actions: every action's entries side by side, each weighted 1 / A.
+        index = table.index.reshape(self.num_states, -1)
+        probs = table.probs.reshape(self.num_states, -1) / self.num_actions
+        return SparseTable(index, probs, self.num_observations)
+
+    @staticmethod
+    def _sparse(table: SparseTable | torch.Tensor) -> SparseTable:
+        return table if isinstance(table, SparseTable) else SparseTable.from_dense(table)
 
     @property
     def initial(self) -> torch.Tensor:
@@ -382,8 +485,28 @@ class PLPOMDP:
 
     @property
     def rewards(self) -> torch.Tensor | None:
-        """``R(s, a, s')`` float64 ``[S, A, S]``, or ``None`` when the world has no reward of its own."""
-        return self._rewards
+        """``R(s, a, s')`` float64 ``[S, A, S]``, or ``None`` when the world has no reward of its own.
+
+        Of a sparse model, the expanded view of :attr:`arrival_rewards` (it allocates nothing; do not
+        reshape it, that copies ``S * A * S`` numbers).
+        """
+        if self._rewards is None or not self.is_sparse:
+            return self._rewards
+        return self._rewards.expand(self.num_states, self.num_actions, self.num_states)
+
+    @property
+    def arrival_rewards(self) -> torch.Tensor | None:
+        """A sparse model's reward ``R(s')`` for arriving in ``s'``, float64 ``[S]``; ``None`` otherwise."""
+        return self._rewards if self.is_sparse else None
+
+    def expected_rewards(self) -> torch.Tensor:
+        """``E[R(s, a, s')]`` over ``s' ~ T(s, a, ·)``, float64 ``[S, A]`` (zeros when there is no reward)."""
+        if self._rewards is None:
+            return torch.zeros(self.num_states, self.num_actions, dtype=torch.float64)
+        if self.is_sparse:
+            table = self._transitions
+            return (table.probs * self._rewards[table.index]).sum(-1)
+        return (self._transitions * self._rewards).sum(-1)
 
     def label_distribution(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``(values long [S, K], probs float64 [S, K])``: state ``s`` emits ``values[s, k]`` w.p. ``probs[s, k]``.
@@ -399,6 +522,8 @@ class PLPOMDP:
         The observation table itself when it does not depend on the action; otherwise its average over
         actions (no action has been taken, so none is preferred).
         """
+        if self.is_sparse:
+            return self._dense("reset observations", self.sparse_reset_observations(), "sparse_reset_observations")
         return self._observations.mean(1) if self.observation_depends_on_action else self._observations
 
     def label_table(self) -> torch.Tensor:
