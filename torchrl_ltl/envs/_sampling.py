@@ -54,6 +54,9 @@ class CategoricalTable:
         # The last column is always 1 > u: it never counts, so it is not stored.
         self._cdf = cdf[:, :-1].t().contiguous()
         self._values = outcomes.t().reshape(-1).contiguous()
+        # One row of wide support (the initial distribution of a large world): a binary search finds the same
+        # count #{k : cdf[k] <= u} in log K steps instead of comparing all K entries for every draw.
+        self._search = self._cdf[:, 0].contiguous() if self._num_rows == 1 and self._cdf.shape[0] > 64 else None
 
     @property
     def width(self) -> int:
@@ -72,12 +75,15 @@ class CategoricalTable:
         """Moves the tables to ``device`` (in place) and returns ``self``."""
         self._cdf = self._cdf.to(device)
         self._values = self._values.to(device)
+        self._search = None if self._search is None else self._search.to(device)
         return self
 
     def sample(self, rows: torch.Tensor, uniform: torch.Tensor) -> torch.Tensor:
         """One outcome per entry of ``rows`` (long ``[N]``), driven by ``uniform`` (float ``[N]`` in ``[0, 1)``)."""
         if self._cdf.shape[0] == 0:
             return self._values.index_select(0, rows)
+        if self._search is not None:
+            return self._values.index_select(0, torch.searchsorted(self._search, uniform, right=True))
         slot = torch.le(self._cdf.index_select(1, rows), uniform).sum(0)
         return self._values.index_select(0, slot.mul_(self._num_rows).add_(rows))
 

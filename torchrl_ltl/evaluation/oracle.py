@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -25,8 +27,9 @@ class Oracle:
     ``terminate_on_sink``.
 
     Args:
-        model: a :class:`~torchrl_ltl.envs.PLPOMDP` (anything with ``transitions [S, A, S]``,
-            ``label_distribution()``, ``initial [S]``, ``aps`` and optionally ``rewards``).
+        model: a :class:`~torchrl_ltl.envs.PLPOMDP`, dense or sparse (its successor lists are used as they
+            are), or anything with ``transitions [S, A, S]``, ``label_distribution()``, ``initial [S]``,
+            ``aps`` and optionally ``rewards``.
         ldgba: the task automaton, or an LTL formula over the world's propositions (translated with
             ``LDGBA.from_ltl``); its propositions are matched to the world's by name.
         gamma: discount factor in ``(0, 1)``.
@@ -84,17 +87,24 @@ class Oracle:
         self.tables = product_tables(ldgba, reward=reward, reward_mode=reward_mode)
         dtype = torch.float64
 
-        transitions = torch.as_tensor(model.transitions, dtype=dtype)
-        self.num_states, self.num_actions, _ = transitions.shape
-        # Sparse successors: grid worlds have a handful of s' per (s, a), so gather instead of S×S products.
-        width = int((transitions > 0).sum(-1).max())
-        self._succ_p, self._succ = transitions.topk(width, dim=-1)  # [S, A, M]
-        model_rewards = getattr(model, "rewards", None)
-        if model_rewards is None:
-            self._r_model = torch.zeros(self.num_states, self.num_actions, dtype=dtype)
+        if getattr(model, "is_sparse", False):
+            # A sparse model's successor lists are already what the Bellman sweep gathers ([S, A, M]).
+            table = model.sparse_transitions()
+            self.num_states, self.num_actions, _ = table.shape
+            self._succ, self._succ_p = table.index, table.probs
+            self._r_model = model.expected_rewards()
         else:
-            r = torch.as_tensor(model_rewards, dtype=dtype).expand_as(transitions)
-            self._r_model = (transitions * r).sum(-1)
+            transitions = torch.as_tensor(model.transitions, dtype=dtype)
+            self.num_states, self.num_actions, _ = transitions.shape
+            # Sparse successors: grid worlds have a handful of s' per (s, a), so gather instead of S×S products.
+            width = int((transitions > 0).sum(-1).max())
+            self._succ_p, self._succ = transitions.topk(width, dim=-1)  # [S, A, M]
+            model_rewards = getattr(model, "rewards", None)
+            if model_rewards is None:
+                self._r_model = torch.zeros(self.num_states, self.num_actions, dtype=dtype)
+            else:
+                r = torch.as_tensor(model_rewards, dtype=dtype).expand_as(transitions)
+                self._r_model = (transitions * r).sum(-1)
 
         values, probs = model.label_distribution()
         task_labels = LabelProjection(model.aps, ldgba.aps)(torch.as_tensor(values, dtype=torch.long))
@@ -106,6 +116,28 @@ class Oracle:
         self._z_accepting = t.accepting[:, task_labels].to(dtype)
         self._alive = (~t.sink).to(dtype) if terminate_on_sink else torch.ones(t.num_states, dtype=dtype)
         self._initial = torch.as_tensor(model.initial, dtype=dtype)
+        # The sweep's layouts, state-major ([S, Z, K], [S·A·M]): gathers of whole rows of Z values.
+        self._zn = self._z_next.permute(1, 0, 2).contiguous()
+        self._zn_flat = self._zn.reshape(self.num_states, -1)
+        self._alive_next = self._alive[self._zn]
+        self._z_reward_szk = self._z_reward.permute(1, 0, 2).contiguous()
+        # E over successors as one CSR product [S·A, S] @ [S, Z]: measured ~8x faster than gathering the M
+        # successors' rows one by one (1.3-2.5 vs 15-17 ms a sweep on 100 x 100, one thread), same sums.
+        num_rows, width = self.num_states * self.num_actions, self._succ.shape[-1]
+        crow = torch.arange(0, num_rows * width + 1, width)
+        # Built as is, not coalesced (rows keep their successors in order: the sums are the gather's); columns
+        # may be unsorted or repeated (padding), which the product allows but the invariant check rejects.
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta state")
+            self._succ_matrix = torch.sparse_csr_tensor(
+                crow,
+                self._succ.reshape(-1),
+                self._succ_p.reshape(-1),
+                (num_rows, self.num_states),
+                check_invariants=False,
+            )
+        self._world_reward = bool(self._r_model.any())  # adding 0.0 changes no value: skip it
+        self._r_model_full = self._r_model[:, :, None].expand(-1, -1, self.tables.num_states).contiguous()
 
         self._values, self.iterations = self._value_iteration(tol, max_iter)
         self._q = self._q_values(self._values)
@@ -130,14 +162,37 @@ class Oracle:
         jump = self.gamma * V[:, eps.clamp(min=0)]  # [S, Z, E]
         return torch.where(eps[None] >= 0, jump, torch.full_like(jump, -torch.inf))
 
+    def _moves(self, V: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """``[S, A, Z]``: the value of each move, what :meth:`_move_q` of :meth:`_after_move` gives, computed in
+        state-major layouts (whole rows of ``Z`` values at once), into ``out`` (``[S·A, Z]``) if given."""
+        S, Z = V.shape
+        cont = self._alive_next * V.gather(1, self._zn_flat).view(S, Z, -1)
+        U = ((self._z_reward_szk + self.gamma * cont) * self._label_p[:, None, :]).sum(-1)  # [S, Z]
+        # Into a buffer kept across sweeps: a fresh [S·A, Z] result each sweep costs more in page faults than the
+        # product itself on a 300 x 300 map (12 vs 33 ms a sweep, one thread).
+        landed = torch.mm(self._succ_matrix, U, out=out)
+        if self._world_reward:
+            landed.add_(self._r_model_full.view(-1, Z))
+        return landed.view(S, self.num_actions, Z)
+
     def _q_values(self, V: torch.Tensor) -> torch.Tensor:
-        moves = self._move_q(self._after_move(V, self._z_reward, self.gamma), self._r_model)
-        return torch.cat([moves, self._eps_q(V)], dim=-1)
+        return torch.cat([self._moves(V).transpose(1, 2), self._eps_q(V)], dim=-1)
+
+    def _best_value(self, V: torch.Tensor, buffer: torch.Tensor | None = None) -> torch.Tensor:
+        """``max_a Q(s, z, a)`` ``[S, Z]``, maxima taken along the contiguous layout (a max is exact in any order)."""
+        moves = self._moves(V, buffer)
+        best = moves[:, 0].clone()
+        for a in range(1, self.num_actions):
+            torch.maximum(best, moves[:, a], out=best)
+        if self.tables.eps.shape[1]:
+            torch.maximum(best, self._eps_q(V).amax(-1), out=best)
+        return best
 
     def _value_iteration(self, tol: float, max_iter: int) -> tuple[torch.Tensor, int]:
         V = torch.zeros(self.num_states, self.tables.num_states, dtype=torch.float64)
+        buffer = V.new_empty(self.num_states * self.num_actions, self.tables.num_states)
         for it in range(1, max_iter + 1):
-            new = self._q_values(V).amax(-1)
+            new = self._best_value(V, buffer)
             delta = (new - V).abs().max().item()
             V = new
             if delta < tol:
@@ -241,6 +296,7 @@ class Oracle:
         t = self.tables
         eps = torch.cat([t.eps, t.eps.new_full((t.num_states, 1), -1)], 1)
         world_rewards = getattr(self.model, "rewards", None)
+        arrival_rewards = getattr(self.model, "arrival_rewards", None)
         if world_rewards is not None:
             world_rewards = torch.as_tensor(world_rewards, dtype=torch.float64).expand(
                 self.num_states, self.num_actions, self.num_states
@@ -250,7 +306,10 @@ class Oracle:
             u = torch.rand(probs.shape[0], 1, generator=gen, dtype=probs.dtype)
             return (probs.cumsum(-1) < u * probs.sum(-1, keepdim=True)).sum(-1).clamp(max=probs.shape[-1] - 1)
 
-        s = draw(self._initial.expand(episodes, -1))
+        # The start by binary search on one cumulative table ([episodes, S] rows would not fit a large world).
+        u = torch.rand(episodes, 1, generator=gen, dtype=self._initial.dtype)
+        cdf = self._initial.cumsum(-1)
+        s = torch.searchsorted(cdf, (u * cdf[-1]).squeeze(-1)).clamp(max=self.num_states - 1)
         z = t.initial[self._label_l[s, draw(self._label_p[s])]]
         alive = torch.ones(episodes, dtype=torch.bool)
         ret = torch.zeros(episodes, dtype=torch.float64)
@@ -266,7 +325,9 @@ class Oracle:
             label = self._label_l[s_next, draw(self._label_p[s_next])]
             z_next = t.next[z, label]
             gain = t.reward[z, label].to(torch.float64)
-            if world_rewards is not None:
+            if arrival_rewards is not None:
+                gain = gain + arrival_rewards[s_next]
+            elif world_rewards is not None:
                 gain = gain + world_rewards[s, a, s_next]
             ret += alive * gain
             acc += alive * t.accepting[z, label]
