@@ -167,7 +167,9 @@ class Oracle:
         state-major layouts (whole rows of ``Z`` values at once), into ``out`` (``[S·A, Z]``) if given."""
         S, Z = V.shape
         cont = self._alive_next * V.gather(1, self._zn_flat).view(S, Z, -1)
-        U = ((self._z_reward_szk + self.gamma * cont) * self._label_p[:, None, :]).sum(-1)  # [S, Z]
+        U = (self._z_reward_szk + self.gamma * cont).mul_(self._label_p[:, None, :])
+        # One label per state (static labels): the sum over one entry is that entry, bit for bit.
+        U = U[..., 0] if U.shape[-1] == 1 else U.sum(-1)  # [S, Z]
         # Into a buffer kept across sweeps: a fresh [S·A, Z] result each sweep costs more in page faults than the
         # product itself on a 300 x 300 map (12 vs 33 ms a sweep, one thread).
         landed = torch.mm(self._succ_matrix, U, out=out)
