@@ -94,7 +94,9 @@ def child_steps(n: int, batch: int, steps: int) -> dict:
 
     torch.set_num_threads(1)
     model = _world(n)
+    start = time.perf_counter()
     env = make_product_env(model, TASK, num_envs=batch, max_steps=600, obs_window=WINDOW, seed=0)
+    env_build = time.perf_counter() - start
     generator = torch.Generator().manual_seed(0)
     actions = torch.randint(model.num_actions, (steps + 20, batch), generator=generator)
     carry = env.reset()
@@ -106,7 +108,14 @@ def child_steps(n: int, batch: int, steps: int) -> dict:
         carry["action"] = actions[t]
         _, carry = env.step_and_maybe_reset(carry)
     seconds = time.perf_counter() - start
-    return {"size": n, "states": model.num_states, "batch": batch, "steps_per_s": batch * steps / seconds}
+    return {
+        "size": n,
+        "states": model.num_states,
+        "batch": batch,
+        "steps_per_s": batch * steps / seconds,
+        "env_build_s": env_build,
+        "peak_rss_mb": _rss_mb(),
+    }
 
 
 def child_oracle(n: int) -> dict:
@@ -205,11 +214,15 @@ def main() -> None:
     print(
         f"\nProduct env ({TASK}, window {WINDOW}, q history 3), batch {args.batch}, medians of {args.rounds} rounds\n"
     )
-    print("| map | states | env-steps/s | ratio to 10x10 |")
-    print("|---|---:|---:|---:|")
+    print("| map | states | env-steps/s | ratio to 10x10 | env build (s) | peak RSS (MB) |")
+    print("|---|---:|---:|---:|---:|---:|")
     for n in (10, largest):
         name = "paper task_dynamic 10x10" if n == 10 else f"{n}x{n}"
-        print(f"| {name} | {steps[n][0]['states']:,} | {rates[n]:,.0f} | {rates[n] / rates[10]:.2f} |")
+        first = steps[n][0]
+        print(
+            f"| {name} | {first['states']:,} | {rates[n]:,.0f} | {rates[n] / rates[10]:.2f} | "
+            f"{first['env_build_s']:.2f} | {first['peak_rss_mb']:,.0f} |"
+        )
     o = oracle
     print(f"\nOracle on {o['size']}x{o['size']}: {o['product_states']:,} product states, {o['iterations']} sweeps, ")
     print(f"{o['oracle_s']:.1f} s, peak RSS {o['peak_rss_mb']:,.0f} MB; written to {args.out}")

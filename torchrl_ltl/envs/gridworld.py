@@ -289,7 +289,9 @@ class GridWorld:
         self.aps = self._resolve_aps(aps)
         self.start = start
         sparse = self.tables == "sparse"
+        self._neighbours: dict[tuple[int, int], tuple[torch.Tensor, torch.Tensor]] = {}
         transitions, observations = self._transitions(), self._observations()
+        del self._neighbours
         if not sparse:
             transitions, observations = transitions.to_dense(), observations.to_dense()
         if sparse:
@@ -480,7 +482,16 @@ class GridWorld:
 
     # --- tables --------------------------------------------------------------------------------------
     def _neighbour(self, dr: int, dc: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """For every state: the state one ``(dr, dc)`` away, and whether that cell is free (inside, no obstacle)."""
+        """For every state: the state one ``(dr, dc)`` away, and whether that cell is free (inside, no obstacle).
+
+        Kept while the tables are built (motion and observation ask for the same few offsets many times).
+        """
+        key = (dr, dc)
+        if key not in self._neighbours:
+            self._neighbours[key] = self._neighbour_of(dr, dc)
+        return self._neighbours[key]
+
+    def _neighbour_of(self, dr: int, dc: int) -> tuple[torch.Tensor, torch.Tensor]:
         (rows, cols), positions = self.shape, self._positions
         r, c = positions // cols + dr, positions % cols + dc
         inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
