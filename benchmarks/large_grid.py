@@ -11,8 +11,9 @@ Each figure comes from a fresh subprocess, so its peak resident memory (``ru_max
   the peak RSS of the process and the peak minus the RSS before the build (imports alone hold ~0.4 GB).
 * steps/s: ``make_product_env`` (task ``GF(a & F b) & G !c`` via ``LDGBA.from_ltl``, ObservationWindow(5),
   q history (3)) at ``--batch`` envs on one thread, ``step_and_maybe_reset`` with random actions, on the
-  largest map and on the paper's 10 x 10 ``task_dynamic`` map with the same task as the same-run baseline;
-  the two alternate for ``--rounds`` rounds and the medians are reported.
+  largest map and on the paper's 10 x 10 ``task_dynamic`` map with the same task as the same-run baseline
+  (as the paper has it, one-hot features F = 20, and with the large map's coordinate features F = 2, which
+  isolates the map's size); the runs alternate for ``--rounds`` rounds and the medians are reported.
 * oracle: value iteration (``Oracle``, default gamma) on the ``--oracle-size`` map.
 
 Writes the figures as JSON to ``--out`` (with the load average before and after) and prints a markdown table.
@@ -49,11 +50,17 @@ def large_map(n: int) -> str:
     return "\n".join("".join(row) for row in rows)
 
 
-def _world(n: int):
+def _world(n: int, coordinates: bool = False):
     from torchrl_ltl.envs import Cell, GridWorld, paper_gridworld
 
     if n == 10:
-        return paper_gridworld("task_dynamic")
+        model = paper_gridworld("task_dynamic")
+        if not coordinates:
+            return model
+        # The same map, legend and start with the large maps' 2 coordinate features instead of 20 one-hot ones.
+        grid = model.metadata["grid"]
+        grid_map = "\n".join(grid.grid)
+        return GridWorld(grid_map, grid.legend, start=grid.start, aps=grid.aps, features="coordinates").model
     return GridWorld(large_map(n), {"a": Cell("a"), "b": Cell("b"), "c": Cell("c", trap=True)}).model
 
 
@@ -87,13 +94,13 @@ def child_build(n: int) -> dict:
     }
 
 
-def child_steps(n: int, batch: int, steps: int) -> dict:
+def child_steps(n: int, batch: int, steps: int, coordinates: int) -> dict:
     import torch
 
     from torchrl_ltl.envs import make_product_env
 
     torch.set_num_threads(1)
-    model = _world(n)
+    model = _world(n, bool(coordinates))
     start = time.perf_counter()
     env = make_product_env(model, TASK, num_envs=batch, max_steps=600, obs_window=WINDOW, seed=0)
     env_build = time.perf_counter() - start
@@ -112,6 +119,7 @@ def child_steps(n: int, batch: int, steps: int) -> dict:
         "size": n,
         "states": model.num_states,
         "batch": batch,
+        "features": model.num_features,
         "steps_per_s": batch * steps / seconds,
         "env_build_s": env_build,
         "peak_rss_mb": _rss_mb(),
@@ -168,17 +176,20 @@ def main() -> None:
     load_before = os.getloadavg()
     largest = max(args.sizes)
     jobs = [("build", n) for n in args.sizes]
+    # "paper": the 10 x 10 map as the paper has it (one-hot, F = 20); "paper_xy": with the large maps' features.
+    stepped = {"paper": (10, 0), "paper_xy": (10, 1), "large": (largest, 1)}
     for _ in range(args.rounds):
-        jobs += [("steps", 10), ("steps", largest)]
+        jobs += [("steps", name) for name in stepped]
     jobs.append(("oracle", args.oracle_size))
-    builds, steps, oracle = [], {10: [], largest: []}, None
-    for kind, n in tqdm(jobs, desc="measurements (one subprocess each)"):
+    builds, steps, oracle = [], {name: [] for name in stepped}, None
+    for kind, what in tqdm(jobs, desc="measurements (one subprocess each)"):
         if kind == "build":
-            builds.append(run_child("build", str(n)))
+            builds.append(run_child("build", str(what)))
         elif kind == "steps":
-            steps[n].append(run_child("steps", str(n), str(args.batch), str(args.steps)))
+            n, coordinates = stepped[what]
+            steps[what].append(run_child("steps", str(n), str(args.batch), str(args.steps), str(coordinates)))
         else:
-            oracle = run_child("oracle", str(n))
+            oracle = run_child("oracle", str(what))
     rates = {n: statistics.median(r["steps_per_s"] for r in runs) for n, runs in steps.items()}
     result = {
         "command": "python benchmarks/large_grid.py " + " ".join(sys.argv[1:]),
@@ -190,8 +201,9 @@ def main() -> None:
         "steps": {
             "batch": args.batch,
             "runs": steps,
-            "median_steps_per_s": {"paper_10x10": rates[10], f"grid_{largest}x{largest}": rates[largest]},
-            "ratio_large_to_paper": rates[largest] / rates[10],
+            "median_steps_per_s": rates,
+            "ratio_large_to_paper": rates["large"] / rates["paper"],
+            "ratio_large_to_paper_xy": rates["large"] / rates["paper_xy"],
         },
         "oracle": oracle,
     }
@@ -214,14 +226,15 @@ def main() -> None:
     print(
         f"\nProduct env ({TASK}, window {WINDOW}, q history 3), batch {args.batch}, medians of {args.rounds} rounds\n"
     )
-    print("| map | states | env-steps/s | ratio to 10x10 | env build (s) | peak RSS (MB) |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for n in (10, largest):
-        name = "paper task_dynamic 10x10" if n == 10 else f"{n}x{n}"
-        first = steps[n][0]
+    print("| map | states | F | env-steps/s | ratio to paper 10x10 | env build (s) | peak RSS (MB) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    titles = {"paper": "paper task_dynamic 10x10", "paper_xy": "paper task_dynamic 10x10, coordinates"}
+    for name, runs in steps.items():
+        first = runs[0]
         print(
-            f"| {name} | {first['states']:,} | {rates[n]:,.0f} | {rates[n] / rates[10]:.2f} | "
-            f"{first['env_build_s']:.2f} | {first['peak_rss_mb']:,.0f} |"
+            f"| {titles.get(name, f'{largest}x{largest}')} | {first['states']:,} | {first['features']} | "
+            f"{rates[name]:,.0f} | {rates[name] / rates['paper']:.2f} | {first['env_build_s']:.2f} | "
+            f"{first['peak_rss_mb']:,.0f} |"
         )
     o = oracle
     print(f"\nOracle on {o['size']}x{o['size']}: {o['product_states']:,} product states, {o['iterations']} sweeps, ")
