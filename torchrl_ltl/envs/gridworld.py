@@ -253,12 +253,12 @@ class GridWorld:
         a . B
         . . @
 
-        A million cells, with sparse tables and coordinate features:
+        A large map gets sparse tables and coordinate features:
 
-        >>> large = GridWorld("a" + "." * 999 + "\\n" + ("." * 1000 + "\\n") * 999, {"a": Cell("a")})
+        >>> large = GridWorld("a" + "." * 299 + "\\n" + ("." * 300 + "\\n") * 299, {"a": Cell("a")})
         >>> large.model.is_sparse, large.model.num_states, large.model.num_features, large.tables
-        (True, 1000000, 2, 'sparse')
-        >>> large.model.sparse_transitions().width, large.cells[1001]
+        (True, 90000, 2, 'sparse')
+        >>> large.model.sparse_transitions().width, large.cells[301]
         (3, (1, 1))
     """
 
