@@ -7,6 +7,7 @@ Usage (from the repository root):
     python recipes/dqn.py --config-name task2_static_q preset=paper  # the authors' learning settings
     python recipes/dqn.py --config-name task2_static_q resume=true   # continue an interrupted run
     python recipes/dqn.py --config-name task2_static_q --cfg job     # print the composed config
+    python recipes/dqn.py --config-name quickstart collector.kind=multi_sync collector.workers=2  # 2 processes
 
 Every hyper-parameter, its default and its range is in ``torchrl_ltl.training.DQNConfig`` (the schema of
 ``recipes/config/dqn.yaml``); each experiment (``recipes/config/<experiment>.yaml``) sets its world, task and
@@ -24,12 +25,12 @@ from __future__ import annotations
 
 import math
 import sys
+from functools import partial
 
 import hydra
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
-from torchrl.envs import RewardSum
 
 from torchrl_ltl.evaluation import Oracle, evaluate
 from torchrl_ltl.evaluation.plots import paper_score, plot_grid_path, plot_reward_curves, record_path
@@ -37,6 +38,7 @@ from torchrl_ltl.modules import make_egreedy_module, make_q_actor
 from torchrl_ltl.training import (
     DQNConfig,
     DQNLearner,
+    EnvFactory,
     Trainer,
     load_config,
     make_collector,
@@ -66,14 +68,16 @@ def train(cfg: DictConfig) -> dict:
     total_frames = run_length(config)  # collector.total_frames, or the paper's episodes x episode length
     eval_steps = config.eval.steps or setting.max_steps  # scored at the paper's length unless told otherwise
 
-    # Envs: one for the collector (with the episode return for the training curve), one for evaluation.
+    # Envs: the collector's (with the episode return for the training curve), built where they are stepped
+    # (this process, or each worker with its share of the envs and its own seed), and one for evaluation.
     # Each keeps its own window / history state, so they are never shared.
     def make_env(num_envs: int, seed: int, world=model, task=ldgba, steps=max_steps):
         return make_task_env(config.env, world, task, num_envs=num_envs, max_steps=steps, seed=seed,
                              device=config.device)  # fmt: skip
 
-    train_env = make_env(config.env.num_envs, config.seed)
-    train_env.append_transform(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]))
+    train_envs = EnvFactory(partial(make_task_env, config.env, model, ldgba, max_steps=max_steps, device=config.device),
+                            num_envs=config.env.num_envs, seed=config.seed, episode_return="reward")  # fmt: skip
+    train_env = train_envs()  # the networks' shapes; the sync collector steps it
     eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed, steps=eval_steps)
 
     # Exact optimum of the fully observable product (same reward, discount and episode length).
@@ -96,7 +100,8 @@ def train(cfg: DictConfig) -> dict:
     buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma,
                                        device=config.device)  # fmt: skip
     learner = DQNLearner(actor, config.loss, config.optim)
-    collector = make_collector(train_env, TensorDictSequential(actor, egreedy), config.collector, device=config.device)
+    collector = make_collector(train_envs, TensorDictSequential(actor, egreedy), config.collector, device=config.device,
+                               env=train_env)  # fmt: skip
 
     # The training loop: logging, evaluations (the best policy kept), checkpoints, SIGINT/SIGTERM.
     def evaluate_greedy(episodes: int, seed: int) -> dict:

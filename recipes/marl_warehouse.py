@@ -34,7 +34,6 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
-from torchrl.envs import RewardSum
 
 from torchrl_ltl.evaluation import JointOracle, evaluate_agents
 from torchrl_ltl.evaluation.plots import plot_reward_curves
@@ -42,6 +41,7 @@ from torchrl_ltl.evaluation.warehouse_paths import plot_agent_paths, record_agen
 from torchrl_ltl.modules import AgentwisePolicy, agent_transitions, make_agent_q_actors, make_egreedy_module
 from torchrl_ltl.training import (
     DQNLearner,
+    EnvFactory,
     Trainer,
     WarehouseConfig,
     load_config,
@@ -72,12 +72,11 @@ def train(cfg: DictConfig) -> dict:
 
     # Envs: one for the collector (with each agent's episode reward for the training curve), one for the
     # evaluations; each keeps its own windows and histories, so they are never shared.
-    def make_env(num_envs: int, seed: int):
-        return make_warehouse_stack(config.env, world, ldgba, num_envs=num_envs, seed=seed, device=config.device)
-
-    train_env = make_env(config.env.num_envs, config.seed)
-    train_env.append_transform(RewardSum(in_keys=[(GROUP, "reward")], out_keys=[(GROUP, "episode_reward")]))
-    eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed)
+    # The collector's are built where they are stepped (this process, or each worker with its share and seed).
+    make_env = partial(make_warehouse_stack, config.env, world, ldgba, device=config.device)
+    train_envs = EnvFactory(make_env, num_envs=config.env.num_envs, seed=config.seed, episode_return=(GROUP, "reward"))
+    train_env = train_envs()  # the networks' shapes; the sync collector steps it
+    eval_env = make_env(num_envs=min(config.eval.num_envs, config.eval.episodes), seed=config.eval.seed)
 
     # Exact optimum of the fully observable joint product (same task, reward, discount, episode length).
     oracle = None
@@ -103,7 +102,7 @@ def train(cfg: DictConfig) -> dict:
     buffer, store = make_replay_buffer(config.buffer, keys=keys, gamma=gamma, device=config.device)
     learners = [DQNLearner(actor, config.loss, config.optim, select=partial(agent_transitions, agent=i, group=GROUP))
                 for i, actor in enumerate(actors)]  # fmt: skip
-    collector = make_collector(train_env, explore, config.collector, device=config.device)
+    collector = make_collector(train_envs, explore, config.collector, device=config.device, env=train_env)
 
     # The training loop: logging, evaluations (the best pair of policies kept), checkpoints, SIGINT/SIGTERM.
     def evaluate_greedy(episodes: int, seed: int) -> dict:
@@ -134,7 +133,7 @@ def train(cfg: DictConfig) -> dict:
     title = f"{config.name}, seed {config.seed}: training episodes (ε-greedy)"
     curve = plot_reward_curves({"team (agent 0 + agent 1)": team}, title=title, ylabel="team reward per episode",
                                oracle=None if oracle is None else oracle["return_mean"])  # fmt: skip
-    paths = record_agent_paths(make_env(1, config.eval.seed), greedy, steps=config.outputs.path_steps,
+    paths = record_agent_paths(make_env(num_envs=1, seed=config.eval.seed), greedy, steps=config.outputs.path_steps,
                                seed=config.eval.seed)  # fmt: skip
     delivered = [int(d) for d in np.asarray(paths.delivered).sum(0)]
     title = (f"{config.name}: greedy paths, agent 0 red, agent 1 yellow; boxes delivered {delivered} "

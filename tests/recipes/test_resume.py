@@ -102,8 +102,8 @@ def test_changed_settings_on_resume_are_applied_or_refused(recipe, make_cfg, tmp
     assert "optim.lr: 0.001 -> 0.5" in capsys.readouterr().out
     learner = RunCheckpoint.read(_newest(tmp_path / "run"), "learners")["learners"][0]
     assert [g["lr"] for g in learner["optimizer"]["param_groups"]] == [0.5] and metrics["config"]["optim"]["lr"] == 0.5
-    assert metrics["resumes"] == [{"frames": 256, "changes": {"collector.total_frames": [256, 384],
-                                                              "optim.lr": [0.001, 0.5]}}]  # fmt: skip
+    assert metrics["resumes"] == [{"frames": 256, "exact": True, "changes": {"collector.total_frames": [256, 384],
+                                                                             "optim.lr": [0.001, 0.5]}}]  # fmt: skip
 
 
 def test_damaged_checkpoint_falls_back_or_names_the_file(recipe, make_cfg, tmp_path):

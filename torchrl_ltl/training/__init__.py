@@ -10,7 +10,7 @@ Importing this package registers the recipes' schemas in Hydra's ConfigStore.
 
 from __future__ import annotations
 
-from .builders import annealing_frames, make_collector, make_replay_buffer, make_schedule
+from .builders import annealing_frames, make_replay_buffer, make_schedule
 from .checkpoint import (
     BEST_POLICY,
     CHECKPOINT_DIR,
@@ -19,6 +19,7 @@ from .checkpoint import (
     load_best_policy,
     save_best_policy,
 )
+from .collectors import COLLECTOR_KINDS, CollectorState, EnvFactory, as_env_time, make_collector, worker_seeds
 from .commands import reproduce_command
 from .configs import (
     OFFICE,
@@ -56,12 +57,15 @@ register_configs()
 __all__ = [
     "BEST_POLICY",
     "BulletOfficeConfig",
+    "COLLECTOR_KINDS",
     "CHECKPOINT_DIR",
     "CheckpointConfig",
     "CollectorConfig",
+    "CollectorState",
     "DQNConfig",
     "DQNLearner",
     "EPSILON_SCHEDULES",
+    "EnvFactory",
     "EnvConfig",
     "EpsilonSchedule",
     "EvalConfig",
@@ -87,6 +91,7 @@ __all__ = [
     "WarehouseEnvConfig",
     "WarehouseNetworkConfig",
     "annealing_frames",
+    "as_env_time",
     "config_dict",
     "describe",
     "exit_code",
@@ -111,4 +116,5 @@ __all__ = [
     "wandb_credentials_available",
     "wandb_offline",
     "warehouse_world",
+    "worker_seeds",
 ]

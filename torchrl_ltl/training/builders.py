@@ -1,4 +1,4 @@
-"""From config sections to TorchRL parts: the ε schedule, the replay buffer, the collector."""
+"""From config sections to TorchRL parts: the ε schedule and the replay buffer (the collector: :mod:`.collectors`)."""
 
 from __future__ import annotations
 
@@ -7,15 +7,13 @@ from collections.abc import Callable, Sequence
 
 import torch
 from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs import EnvBase, MultiStepTransform
+from torchrl.envs import MultiStepTransform
 
-from .configs import CollectorConfig, ExplorationConfig, ReplayConfig
+from .configs import ExplorationConfig, ReplayConfig
 from .exploration import EpsilonSchedule
 
-__all__ = ["annealing_frames", "make_collector", "make_replay_buffer", "make_schedule", "warn_if_short"]
+__all__ = ["annealing_frames", "make_replay_buffer", "make_schedule", "warn_if_short"]
 
 
 def make_schedule(cfg: ExplorationConfig, *, total_frames: int, max_steps: int) -> EpsilonSchedule:
@@ -93,18 +91,3 @@ def make_replay_buffer(
         return selected if multi_step else selected.reshape(-1)
 
     return buffer, store
-
-
-def make_collector(
-    env: EnvBase, policy: TensorDictModuleBase, cfg: CollectorConfig, *, device: torch.device | str = "cpu"
-) -> Collector:
-    """TorchRL's :class:`~torchrl.collectors.Collector` over ``env``, running for as long as the loop asks
-    (the loop stops at ``total_frames``, also after a resume)."""
-    return Collector(
-        env,
-        policy,
-        frames_per_batch=cfg.frames_per_batch,
-        total_frames=-1,
-        device=device,
-        auto_register_policy_transforms=False,
-    )

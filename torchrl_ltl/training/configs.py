@@ -21,6 +21,7 @@ Examples:
 
 from __future__ import annotations
 
+import importlib.util
 import inspect
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -38,6 +39,7 @@ from ..modules import Q_NET_KINDS, DualLSTMQNet, MessageDualLSTMQNet
 from ..modules.baselines import CNNQNet, LSTMQNet, MLPQNet
 from ..modules.history_encoder import HISTORY_ENCODINGS
 from ..transforms import EPSILON_MODES
+from .collectors import COLLECTOR_KINDS
 from .exploration import EPSILON_SCHEDULES, EpsilonSchedule
 from .loggers import LOGGER_BACKENDS, WANDB_MODES
 
@@ -102,6 +104,7 @@ LoggerBackend = _choices("LoggerBackend", LOGGER_BACKENDS)
 WandbMode = _choices("WandbMode", WANDB_MODES)
 PolicySource = _choices("PolicySource", ["model", "best", "checkpoint", "oracle"])
 FinalPolicy = _choices("FinalPolicy", ["best", "last"])
+CollectorKind = _choices("CollectorKind", COLLECTOR_KINDS)
 
 _SEED_MAX = 2**32 - 1  # NumPy's global generator takes 32-bit seeds (seed_everything seeds it)
 
@@ -243,11 +246,44 @@ class NetworkConfig:
 
 @dataclass
 class CollectorConfig:
-    """How much to collect, in what batches (``collector.*``)."""
+    """How much to collect, in what batches, by whom (``collector.*``).
+
+    The ``env.num_envs`` envs and ``frames_per_batch`` frames of a batch are the same for every kind: the
+    multi-process and Ray kinds split them evenly over ``workers`` processes (each with its own seed derived
+    from the run's), so the learner sees batches of the same size and one ``optim.updates_per_batch`` per
+    ``frames_per_batch`` frames whatever collects them. Only ``sync`` resumes bit-exactly (its in-flight
+    episodes are in the checkpoint); the other kinds resume the weights, replay buffer, optimiser and counters
+    and start new episodes in their workers.
+    """
 
     # env steps to train for (ε-steps count); null: the paper's episodes x max_steps
     total_frames: Optional[int] = knob(3_000_000, low=1)
     frames_per_batch: int = knob(512, low=1)  # frames per collector batch = num_envs x steps per env
+    # sync: the envs step in the training process | multi_sync: worker processes, each batch waits for all of
+    # them | multi_async: worker processes, each batch is the first worker's to finish (its policy may be one
+    # batch old) | ray: Ray actors, local or on a cluster (pip install -e ".[ray]"), synchronous batches
+    kind: CollectorKind = CollectorKind.sync
+    workers: int = knob(1, low=1)  # processes (or Ray actors) that step the envs; sync: 1
+    # ray only: address of a running Ray cluster (e.g. ray://head:10001 or auto); null: start Ray on this
+    # machine with one CPU per worker
+    ray_address: Optional[str] = None
+
+    def check(self, prefix: str) -> None:
+        if self.kind == "sync" and self.workers != 1:
+            raise ConfigError(
+                f"{prefix}.workers={self.workers} with {prefix}.kind=sync: sync steps the envs in the training "
+                f"process; choose {prefix}.kind=multi_sync, multi_async or ray for several workers."
+            )
+        if self.ray_address is not None and self.kind != "ray":
+            raise ConfigError(
+                f"{prefix}.ray_address={self.ray_address!r} with {prefix}.kind={self.kind}: the address is that of a "
+                f"Ray cluster; set {prefix}.kind=ray or {prefix}.ray_address=null."
+            )
+        if self.kind == "ray" and importlib.util.find_spec("ray") is None:
+            raise ConfigError(
+                f'{prefix}.kind=ray but Ray is not installed; install the extra (pip install -e ".[ray]") or '
+                f"choose {prefix}.kind=multi_sync."
+            )
 
 
 @dataclass
@@ -394,8 +430,8 @@ class ExperimentConfig:
     frozen_on_resume: ClassVar[tuple[str, ...]] = ()
     #: Keys a resumed run may change freely: how long it runs, how it is evaluated, logged, saved and drawn.
     free_on_resume: ClassVar[tuple[str, ...]] = (
-        "resume", "resume_changes", "threads", "collector.total_frames", "eval", "logger.interval_frames",
-        "logger.progress", "logger.mode", "checkpoint", "outputs", "paper_result",
+        "resume", "resume_changes", "threads", "collector.total_frames", "collector.ray_address", "eval",
+        "logger.interval_frames", "logger.progress", "logger.mode", "checkpoint", "outputs", "paper_result",
     )  # fmt: skip
 
     def check(self, prefix: str) -> None:
@@ -404,6 +440,18 @@ class ExperimentConfig:
             raise ConfigError(
                 f"collector.frames_per_batch={self.collector.frames_per_batch} is not a multiple of "
                 f"env.num_envs={num_envs}; every env makes the same number of steps per batch."
+            )
+        workers = self.collector.workers
+        if num_envs % workers:
+            raise ConfigError(
+                f"env.num_envs={num_envs} is not a multiple of collector.workers={workers}; each worker steps the "
+                "same number of envs."
+            )
+        if self.collector.kind == "multi_async" and self.loss.n_steps > 1:
+            raise ConfigError(
+                f"loss.n_steps={self.loss.n_steps} with collector.kind=multi_async: n-step returns need each env's "
+                "steps in order, and asynchronous batches interleave the workers' envs; use collector.kind=multi_sync "
+                "or ray (synchronous batches), or loss.n_steps=1."
             )
 
 

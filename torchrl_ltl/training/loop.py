@@ -12,21 +12,21 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.checkpoint import StopOnSignal
-from torchrl.collectors import Collector
+from torchrl.collectors import BaseCollector, Collector
 from torchrl.data import ReplayBuffer
-from torchrl.envs import TransformedEnv
 from torchrl.modules import EGreedyModule
 from tqdm import tqdm
 
 from .builders import warn_if_short
 from .checkpoint import RunCheckpoint, load_best_policy, save_best_policy
+from .collectors import CollectorState, as_env_time
 from .configs import ExperimentConfig
 from .exploration import EpsilonSchedule
 from .learner import DQNLearner, LearnerGroup
 from .loggers import RunLogger
 from .run import RunStart
 
-__all__ = ["CollectorState", "TrainResult", "Trainer", "describe", "flat_scalars"]
+__all__ = ["TrainResult", "Trainer", "describe", "flat_scalars"]
 
 
 @dataclass
@@ -58,7 +58,11 @@ class Trainer:
     Args:
         config: the recipe's config.
         start: the started run (:func:`~torchrl_ltl.training.start_run`).
-        collector, buffer, store: TorchRL's collector, the replay buffer and what of a batch it stores.
+        collector, buffer, store: TorchRL's collector (:func:`~torchrl_ltl.training.make_collector`: in this
+            process, worker processes or Ray actors), the replay buffer and what of a batch it stores. Workers
+            get the policy's weights and buffers (ε included) after every batch's updates. Only the ``sync``
+            collector resumes bit-exactly: the others' in-flight episodes live in their workers and are not in
+            the checkpoint, so a resumed run starts new ones there (its ``resumes`` record says ``exact``).
         learners: the DQN learners, each updated on every sample.
         explorers: the ε-greedy modules the schedule drives.
         schedule: ε as a function of frames and episodes.
@@ -73,7 +77,7 @@ class Trainer:
 
     config: ExperimentConfig
     start: RunStart
-    collector: Collector
+    collector: BaseCollector
     buffer: ReplayBuffer
     store: Callable[[TensorDictBase], TensorDictBase]
     learners: Sequence[DQNLearner]
@@ -96,6 +100,7 @@ class Trainer:
         cfg = self.config
         warn_if_short("buffer.learning_starts", cfg.buffer.learning_starts, self.total_frames, "no update would run")
         self._logger_state: dict[str, Any] = {}
+        self._collector_state = CollectorState(self.collector)
         self.checkpoints = RunCheckpoint(
             self.start.run_dir,
             components={
@@ -103,7 +108,7 @@ class Trainer:
                 "progress": self.progress,
                 "history": self.history,
                 "learners": LearnerGroup(list(self.learners)),
-                "collector": CollectorState(self.collector),
+                "collector": self._collector_state,
                 "logger": self._logger_state,
             },
             replay_buffer=self.buffer if cfg.checkpoint.replay_buffer else None,
@@ -114,7 +119,12 @@ class Trainer:
         if self.start.resume_from is not None:
             state = RunCheckpoint.read(self.start.resume_from, "logger")
             self.checkpoints.restore()  # learners, buffer, counters, histories and, last, the RNG state
-            self.history.setdefault("resumes", []).append({"frames": self.progress["frames"],
+            exact = self._collector_state.exact
+            if not exact:
+                print(f"collector.kind={cfg.collector.kind}: resuming the checkpoint's weights, replay buffer, "
+                      "optimiser and counters with new episodes (not bit-exact: only collector.kind=sync carries "
+                      "its in-flight episodes over)")  # fmt: skip
+            self.history.setdefault("resumes", []).append({"frames": self.progress["frames"], "exact": exact,
                                                            "changes": self.start.changes or {}})  # fmt: skip
         self.logger = RunLogger(
             str(cfg.logger.backend),
@@ -126,6 +136,7 @@ class Trainer:
             state=state,
         )
         self._seconds_before = self.progress["seconds"]
+        self._remote = not isinstance(self.collector, Collector)
 
     # -------------------------------------------------------------------------------------------- state
     def elapsed(self) -> float:
@@ -179,6 +190,8 @@ class Trainer:
         cfg, progress, history = self.config, self.progress, self.history
         every = _Cadence(progress["frames"])
         eps = self._set_epsilon()
+        if self._remote:  # the workers were built before a resume restored the weights, and before ε was set
+            self.collector.update_policy_weights_()
         # What the next training-scalar row averages; in the checkpoints, so a resumed run logs the same row.
         window = history["window"] = history["window"] or {"losses": [[] for _ in self.learners], "returns": []}
         stopped_early = False
@@ -189,6 +202,7 @@ class Trainer:
         ) as stop:
             batches = self.collector if progress["frames"] < self.total_frames else []  # a finished run resumed
             for batch in batches:
+                batch = as_env_time(batch)
                 progress["frames"] += batch.numel()
                 finished = _finished_returns(batch, self.return_key)
                 history["episode_returns"] += finished
@@ -202,6 +216,8 @@ class Trainer:
                         for learner, losses in zip(self.learners, window["losses"], strict=True):
                             losses.append(float(learner.update(sample)))
                     progress["updates"] += cfg.optim.updates_per_batch
+                if self._remote:  # the workers' policy copies take the new weights and ε
+                    self.collector.update_policy_weights_()
                 done = progress["frames"] >= self.total_frames
 
                 if every.reached("log", progress["frames"], cfg.logger.interval_frames):
@@ -281,28 +297,6 @@ class Trainer:
         best = self.history["best"]
         bar.update(frames)
         bar.set_postfix(reward=reward, eps=f"{eps:.3f}", best="-" if best is None else f"{self.score(best):.3f}")
-
-
-class CollectorState:
-    """A collector's in-flight state for a checkpoint: the tensordict it carries into the next batch (each env's
-    episode so far: observation window, histories, automaton state, episode return) and its env's world state
-    and generator, so that a resumed run continues every episode exactly where it was."""
-
-    def __init__(self, collector: Collector) -> None:
-        self.collector = collector
-
-    def _world(self):
-        env = self.collector.env
-        return env.base_env if isinstance(env, TransformedEnv) else env
-
-    def state_dict(self) -> dict[str, Any]:
-        # TorchRL keeps the carried tensordict in a private attribute and does not checkpoint it ("runtime
-        # environment state is not generally serializable"); ours is, all tensors.
-        return {"carrier": self.collector._carrier.state_dict(), "world": self._world().state_dict()}
-
-    def load_state_dict(self, state: Mapping[str, Any]) -> None:
-        self.collector._carrier.load_state_dict(state["carrier"], strict=False)  # adds the policy's outputs
-        self._world().load_state_dict(state["world"])
 
 
 class _Cadence:
