@@ -78,7 +78,7 @@ def training_config(cfg: BulletOfficeConfig) -> DQNConfig:
     if cfg.run_dir is None:
         record = _compose(cfg.experiment)
     elif (Path(cfg.run_dir) / "model.pt").is_file():
-        record = torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False)["config"]
+        record = torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False, map_location="cpu")["config"]
     else:
         record = RunCheckpoint.read(RunCheckpoint.newest_usable(cfg.run_dir), "config")
     run_cfg = load_config(record, DQNConfig)
@@ -107,7 +107,9 @@ def make_policy(cfg: BulletOfficeConfig, run_cfg: DQNConfig, tabular_env, model,
         return oracle.policy()
     actor = make_q_actor(str(run_cfg.network.kind), tabular_env, **run_cfg.network.sizes())
     if cfg.policy == "model":
-        actor.load_state_dict(torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False)["actor"])
+        actor.load_state_dict(
+            torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False, map_location="cpu")["actor"]
+        )
     elif cfg.policy == "best":
         load_best_policy(cfg.run_dir, actor)
     else:  # the newest checkpoint's learner: its loss holds the online network, the actor's parameters

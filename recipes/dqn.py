@@ -89,8 +89,10 @@ def train(cfg: DictConfig) -> dict:
             oracle_return = oracle.expected(eval_steps)["return_mean"]
 
     # Q-network wired to the env's specs, greedy actor + mask-aware ε-greedy exploration.
-    actor = make_q_actor(str(config.network.kind), train_env, **config.network.sizes())
+    # On config.device with the envs and the replay buffer, so that no batch changes device on the way.
+    actor = make_q_actor(str(config.network.kind), train_env, **config.network.sizes()).to(config.device)
     egreedy = make_egreedy_module(actor, eps_init=config.exploration.eps_init, eps_end=config.exploration.eps_end)
+    egreedy = egreedy.to(config.device)
     schedule = make_schedule(config.exploration, total_frames=total_frames, max_steps=max_steps)
 
     # Replay buffer of what the loss reads (observations and masks at t and t + 1), the DQN learner

@@ -87,9 +87,11 @@ def train(cfg: DictConfig) -> dict:
             oracle = joint.expected(max_steps)
 
     # One Q-network per agent (parameters not shared), each with its own mask-aware ε-greedy module.
+    # On config.device with the envs and the replay buffer, so that no batch changes device on the way.
     actors = make_agent_q_actors(train_env, group=GROUP, message=config.network.message, **config.network.sizes())
-    egreedy = [make_egreedy_module(actor, eps_init=config.exploration.eps_init, eps_end=config.exploration.eps_end)
-               for actor in actors]  # fmt: skip
+    actors = [actor.to(config.device) for actor in actors]
+    eps = {"eps_init": config.exploration.eps_init, "eps_end": config.exploration.eps_end}
+    egreedy = [make_egreedy_module(actor, **eps).to(config.device) for actor in actors]
     explore = AgentwisePolicy([TensorDictSequential(a, e) for a, e in zip(actors, egreedy, strict=True)], group=GROUP)
     greedy = AgentwisePolicy(actors, group=GROUP)
     schedule = make_schedule(config.exploration, total_frames=total_frames, max_steps=max_steps)

@@ -21,6 +21,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.envs import EnvBase, RewardSum, TransformedEnv
+from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from ..errors import ConfigError
 
@@ -142,18 +143,19 @@ def make_collector(
             f"an env instance ({type(envs).__name__})."
         )
     factories = envs.workers(cfg.workers)
-    # The training process keeps its own thread count (the collectors would otherwise lower it by the workers').
-    threads = torch.get_num_threads()
+    # The training process keeps its own thread count (the collectors would otherwise lower it by the workers'),
+    # and the workers keep a private copy of the weights that update_policy_weights_() refreshes between two
+    # policy calls (atomic): reading the trainer's in place, an asynchronous worker's policy call could mix the
+    # weights of two optimiser steps.
+    common = {"frames_per_batch": cfg.frames_per_batch, "total_frames": -1, "device": device,
+              "num_threads": torch.get_num_threads(), "auto_register_policy_transforms": False,
+              "weight_sync_schemes": {"policy": SharedMemWeightSyncScheme(atomic=True)}}  # fmt: skip
     if kind == "multi_sync":
         # cat_results=0 puts the workers' envs side by side: [num_envs, steps], the sync collector's batches.
-        return MultiSyncCollector(factories, policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
-                                  device=device, cat_results=0, num_threads=threads,
-                                  auto_register_policy_transforms=False)  # fmt: skip
+        return MultiSyncCollector(factories, policy, cat_results=0, **common)
     if kind == "multi_async":
         # A batch is one worker's, of frames_per_batch frames: one learner step per frames_per_batch frames, as sync.
-        return MultiAsyncCollector(factories, policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
-                                   device=device, num_threads=threads,
-                                   auto_register_policy_transforms=False)  # fmt: skip
+        return MultiAsyncCollector(factories, policy, **common)
     if kind == "ray":
         return _ray_collector(factories, policy, cfg, device=torch.device(device))
     raise ConfigError(f"collector.kind={kind!r} is not one of {list(COLLECTOR_KINDS)}.")

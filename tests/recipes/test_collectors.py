@@ -1,0 +1,60 @@
+"""The recipes with their envs stepped in worker processes and Ray actors: the same outputs as the sync run,
+batches of the same size, and a resume that continues the checkpoint's weights, buffer and counters."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from torchrl_ltl.training import RunCheckpoint
+
+from .conftest import CONFIG_DIR, SMOKE
+
+# Two workers of 4 envs each (env.num_envs=8 of the smoke settings); figures on, to compare every output.
+WORKERS = ["collector.workers=2", "outputs.figures=true", "checkpoint.interval_frames=128"]
+RAY = pytest.param(
+    "ray", marks=pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs pip install -e ".[ray]"')
+)
+
+
+def _outputs(run_dir) -> set[str]:
+    """The run folder's outputs, by kind: metrics, model, figures, checkpoints, best policy (not the logs)."""
+    return {p.relative_to(run_dir).parts[0] for p in run_dir.iterdir()} - {"logs", ".hydra"}
+
+
+@pytest.fixture(scope="module")
+def sync_outputs(recipe, tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("sync") / "run"
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose(config_name="goal_mlp", overrides=[*SMOKE, *WORKERS[1:], "loss.n_steps=1", f"run_dir={run_dir}"])
+    metrics = recipe.train(cfg)
+    return _outputs(run_dir), metrics
+
+
+@pytest.mark.parametrize("kind", ["multi_sync", "multi_async", RAY])
+def test_workers_write_the_sync_runs_outputs(recipe, make_cfg, tmp_path, sync_outputs, kind):
+    outputs, sync = sync_outputs
+    assert {"metrics.json", "model.pt", "checkpoint", "best_policy", "reward_curve.png", "path.png"} <= outputs
+    metrics = recipe.train(make_cfg("goal_mlp", f"collector.kind={kind}", *WORKERS, "loss.n_steps=1"))
+    assert _outputs(tmp_path / "run") == outputs
+    # Batches of 128 frames whoever collects them: the same frames, updates and evaluation points.
+    for key in ("frames", "updates"):
+        assert metrics[key] == sync[key] == {"frames": 256, "updates": 4}[key]
+    assert [e["frames"] for e in metrics["evaluations"]] == [128, 256]
+    assert metrics["config"]["collector"]["kind"] == kind and metrics["final"]["episodes"] == 4
+    assert RunCheckpoint.read(RunCheckpoint.newest_usable(tmp_path / "run"), "progress")["frames"] == 256
+
+
+def test_multi_sync_resumes_weights_buffer_and_counters_not_episodes(recipe, make_cfg, tmp_path):
+    # n-step returns (the quickstart's 5) go through multi_sync's [env, time] batches as through sync's.
+    common = ["collector.kind=multi_sync", "collector.workers=2", "checkpoint.interval_frames=128"]
+    first = recipe.train(make_cfg("quickstart", *common))
+    resumed = recipe.train(make_cfg("quickstart", *common, "resume=true", "collector.total_frames=384"))
+    assert resumed["frames"] == 384 and resumed["resumes"] == [{"frames": 256, "exact": False, "changes": {
+        "collector.total_frames": [256, 384]}}]  # fmt: skip
+    assert resumed["updates"] == first["updates"] + 2  # the optimiser's counters went on
+    assert resumed["episode_returns"][: len(first["episode_returns"])] == first["episode_returns"]
+    learner = RunCheckpoint.read(RunCheckpoint.newest_usable(tmp_path / "run"), "learners")["learners"][0]
+    assert {int(s["step"]) for s in learner["optimizer"]["state"].values()} == {resumed["updates"]}
