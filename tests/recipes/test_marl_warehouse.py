@@ -187,3 +187,12 @@ def test_bad_config_raises_config_error(marl, make_cfg, overrides, match):
 def test_schema_rejects_at_composition(make_cfg, override):
     with pytest.raises(ConfigCompositionException):
         make_cfg(override)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs pip install -e ".[ray]"')
+def test_ray_actors_collect_the_agents_batches(marl, make_cfg, tmp_path):
+    # Two local Ray actors of 4 warehouses each: Ray stacks their [4, steps] batches, nested agents included.
+    metrics = marl.train(make_cfg("collector.kind=ray", "collector.workers=2"))
+    assert metrics["frames"] == 256 and metrics["updates"] == 2 * 2
+    assert metrics["episodes"] == 8 and all(len(r) == 2 for r in metrics["episode_rewards"])
+    assert (tmp_path / "run" / "model.pt").is_file() and metrics["final"]["episodes"] == 4
