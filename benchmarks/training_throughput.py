@@ -9,9 +9,9 @@ Builds, for each collector kind, what ``recipes/dqn.py`` builds from the experim
 others with ``--workers``), then times the loop of :class:`~torchrl_ltl.training.Trainer` per batch: collect,
 store, set ε, ``optim.updates_per_batch`` updates, send the weights to the workers. Every stack is built first
 (worker processes and Ray actors wait while another kind is timed), then the kinds are timed in turn for
-``--rounds`` rounds, each timing after ``--warmup`` untimed batches, so each ratio to ``sync`` is measured in the same run on the same, possibly busy, machine.
-``ray`` is left out when Ray is not installed. Prints a table; writes the medians, every round and the load
-average to ``--output``.
+``--rounds`` rounds, each timing after ``--warmup`` untimed batches, so each ratio to ``sync`` is measured in the
+same run on the same, possibly busy, machine. ``ray`` is left out when Ray is not installed. Prints a table;
+writes the medians, every round and the load average to ``--output``.
 """
 
 from __future__ import annotations
