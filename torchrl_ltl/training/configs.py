@@ -264,8 +264,8 @@ class CollectorConfig:
     # batch old) | ray: Ray actors, local or on a cluster (pip install -e ".[ray]"), synchronous batches
     kind: CollectorKind = CollectorKind.sync
     workers: int = knob(1, low=1)  # processes (or Ray actors) that step the envs; sync: 1
-    # ray only: address of a running Ray cluster (e.g. ray://head:10001 or auto); null: start Ray on this
-    # machine with one CPU per worker
+    # ray only: address of a running Ray cluster (auto, or the head's host:6379); null: start Ray on this machine
+    # with one CPU per worker
     ray_address: Optional[str] = None
 
     def check(self, prefix: str) -> None:
