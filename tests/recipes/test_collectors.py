@@ -8,6 +8,7 @@ import importlib.util
 import pytest
 from hydra import compose, initialize_config_dir
 
+from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.training import RunCheckpoint
 
 from .conftest import CONFIG_DIR, SMOKE
@@ -58,3 +59,12 @@ def test_multi_sync_resumes_weights_buffer_and_counters_not_episodes(recipe, mak
     assert resumed["episode_returns"][: len(first["episode_returns"])] == first["episode_returns"]
     learner = RunCheckpoint.read(RunCheckpoint.newest_usable(tmp_path / "run"), "learners")["learners"][0]
     assert {int(s["step"]) for s in learner["optimizer"]["state"].values()} == {resumed["updates"]}
+
+    # Another collector is a learning setting: taken with resume_changes=true only, and recorded.
+    back = ["collector.kind=sync", "collector.workers=1", "checkpoint.interval_frames=128", "resume=true",
+            "collector.total_frames=512"]  # fmt: skip
+    with pytest.raises(ConfigError, match=r"changed learning settings \(collector\.kind: 'multi_sync' -> 'sync'"):
+        recipe.train(make_cfg("quickstart", *back))
+    synced = recipe.train(make_cfg("quickstart", *back, "resume_changes=true"))
+    assert synced["frames"] == 512 and synced["updates"] == resumed["updates"] + 2
+    assert synced["resumes"][-1]["exact"] is False  # the multi_sync checkpoint holds no in-flight episodes

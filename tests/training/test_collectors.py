@@ -121,3 +121,8 @@ def test_ray_without_ray_says_how_to_install_it(monkeypatch):
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
     with pytest.raises(ConfigError, match=r'collector\.kind=ray but Ray is not installed.*pip install -e "\.\[ray\]"'):
         load_config({"collector": {"kind": "ray", "workers": 2}}, DQNConfig)
+
+
+def test_make_collector_checks_its_settings(envs):
+    with pytest.raises(ConfigError, match=r"collector\.workers=2 with collector\.kind=sync"):
+        make_collector(envs, make_q_actor("mlp", envs()), CollectorConfig(workers=2, frames_per_batch=64))

@@ -130,8 +130,10 @@ def make_collector(
             stepped instead of a new one.
 
     Raises:
-        ConfigError: a kind with workers given an env instance rather than a factory.
+        ConfigError: a kind with workers given an env instance rather than a factory; the settings that
+            :meth:`CollectorConfig.check <torchrl_ltl.training.CollectorConfig.check>` refuses.
     """
+    cfg.check("collector")
     kind = str(cfg.kind)
     if kind == "sync":
         env = env if env is not None else envs() if isinstance(envs, EnvFactory) else envs
