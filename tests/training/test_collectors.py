@@ -56,6 +56,7 @@ def test_workers_run_the_trainers_weights_and_epsilon(envs, kind):
     # worker's next batch, hence one batch per worker to skip before the new weights must show.
     stale = 2 if kind == "multi_async" else 0
     try:
+        collector.update_policy_weights_()  # as the Trainer does before its first batch
         batches = iter(collector)
         first = as_env_time(next(batches))
         assert first.batch_size == (torch.Size([2, 32]) if kind == "multi_async" else torch.Size([NUM_ENVS, STEPS]))
