@@ -4,6 +4,11 @@ batches of the same size, and a resume that continues the checkpoint's weights, 
 from __future__ import annotations
 
 import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -11,7 +16,7 @@ from hydra import compose, initialize_config_dir
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.training import RunCheckpoint
 
-from .conftest import CONFIG_DIR, SMOKE
+from .conftest import CONFIG_DIR, RECIPES, SMOKE
 
 # Two workers of 4 envs each (env.num_envs=8 of the smoke settings); figures on, to compare every output.
 WORKERS = ["collector.workers=2", "outputs.figures=true", "checkpoint.interval_frames=128"]
@@ -68,3 +73,27 @@ def test_multi_sync_resumes_weights_buffer_and_counters_not_episodes(recipe, mak
     synced = recipe.train(make_cfg("quickstart", *back, "resume_changes=true"))
     assert synced["frames"] == 512 and synced["updates"] == resumed["updates"] + 2
     assert synced["resumes"][-1]["exact"] is False  # the multi_sync checkpoint holds no in-flight episodes
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_workers_after_a_checkpoint(tmp_path):
+    # Ctrl-C in a terminal signals the whole process group, the workers too: they leave it to the trainer,
+    # which finishes the batch, saves and stops them.
+    run_dir = tmp_path / "run"
+    mine = {"collector.kind": "multi_sync", "collector.workers": 2, "collector.total_frames": 2_000_000,
+            "loss.n_steps": 1, "logger.backend": "csv", "logger.interval_frames": 1024, "eval.interval_frames": 10**6,
+            "run_dir": run_dir}  # fmt: skip
+    base = [o for o in SMOKE if o.split("=")[0] not in mine] + [f"{key}={value}" for key, value in mine.items()]
+    command = [sys.executable, str(RECIPES / "dqn.py"), "--config-name", "goal_mlp", *base]
+    process = subprocess.Popen(command, env=dict(os.environ, WANDB_SILENT="true"), stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True, start_new_session=True)  # fmt: skip
+    epsilon = run_dir / "logs" / "goal_mlp-seed0" / "scalars" / "train" / "epsilon.csv"
+    deadline = time.monotonic() + 180
+    while not epsilon.is_file():
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()[0]
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGINT)
+    out, _ = process.communicate(timeout=120)
+    assert process.returncode == 128 + signal.SIGINT, out
+    stopped = RunCheckpoint.read(RunCheckpoint.newest_usable(run_dir), "progress")["frames"]
+    assert 0 < stopped < 2_000_000 and f"SIGINT: stopped at {stopped:,} frames with a checkpoint" in out

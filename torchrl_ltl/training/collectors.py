@@ -10,6 +10,7 @@ buffers (ε of the ``EGreedyModule`` among them) after every batch's updates.
 from __future__ import annotations
 
 import random
+import signal
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -61,9 +62,10 @@ class EnvFactory:
         seed: seed of the env's generator.
         episode_return: a reward key whose per-episode sum goes to its sibling ``"episode_reward"``
             (:class:`~torchrl.envs.RewardSum`, the training curve); ``None``: no sum.
-        seed_process: also seed the building process's global generators (torch, NumPy, Python) with ``seed``:
-            a worker's ε-greedy draws come from them, and spawned workers would all start from torch's one
-            default seed.
+        worker: the env is built in a worker process, which then also seeds its global generators (torch,
+            NumPy, Python) with ``seed`` (its ε-greedy draws come from them, and spawned workers would all start
+            from torch's one default seed) and leaves SIGINT to the training process: a Ctrl-C reaches the
+            whole process group, and the trainer stops the workers itself after its checkpoint.
 
     Examples:
         >>> from functools import partial
@@ -75,7 +77,7 @@ class EnvFactory:
         >>> env = envs()
         >>> env.batch_size, "episode_reward" in env.observation_spec.keys()
         (torch.Size([4]), True)
-        >>> [(w.num_envs, w.seed_process) for w in envs.workers(2)]
+        >>> [(w.num_envs, w.worker) for w in envs.workers(2)]
         [(2, True), (2, True)]
     """
 
@@ -83,10 +85,11 @@ class EnvFactory:
     num_envs: int
     seed: int
     episode_return: Any = None
-    seed_process: bool = False
+    worker: bool = False
 
     def __call__(self) -> EnvBase:
-        if self.seed_process:
+        if self.worker:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
             torch.manual_seed(self.seed)
             np.random.seed(self.seed % _SEED_MAX)
             random.seed(self.seed)
@@ -106,7 +109,7 @@ class EnvFactory:
                 "the same number of envs."
             )
         share = self.num_envs // count
-        return [replace(self, num_envs=share, seed=seed, seed_process=True) for seed in worker_seeds(self.seed, count)]
+        return [replace(self, num_envs=share, seed=seed, worker=True) for seed in worker_seeds(self.seed, count)]
 
 
 def make_collector(
