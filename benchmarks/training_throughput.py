@@ -7,7 +7,8 @@ Usage:
 Builds, for each collector kind, what ``recipes/dqn.py`` builds from the experiment config (its envs, Q-network,
 ε-greedy policy, replay buffer, learner, and the collector of ``collector.kind``: ``sync`` with one worker, the
 others with ``--workers``), then times the loop of :class:`~torchrl_ltl.training.Trainer` per batch: collect,
-store, set ε, ``optim.updates_per_batch`` updates, send the weights to the workers. Every stack is built first
+store, set ε, ``optim.updates_per_batch`` updates, send the weights to the workers, once the replay buffer holds
+``buffer.learning_starts`` frames (collected before any timing). Every stack is built first
 (worker processes and Ray actors wait while another kind is timed), then the kinds are timed in turn for
 ``--rounds`` rounds, each timing after ``--warmup`` untimed batches, so each ratio to ``sync`` is measured in the
 same run on the same, possibly busy, machine. ``ray`` is left out when Ray is not installed. Prints a table;
@@ -74,6 +75,8 @@ class Stack:
         self.learning_starts = max(config.buffer.learning_starts, config.buffer.batch_size)
         self.frames = 0
         self.batches = iter(self.collector)
+        while len(self.buffer) < self.learning_starts:  # time the loop with its updates, as most of a run is
+            self.step()
 
     def step(self) -> int:
         """One batch of the training loop; returns its frames."""
