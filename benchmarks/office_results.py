@@ -11,7 +11,10 @@ one seed): undiscounted return and trap rate by ``evaluate`` (the oracle's gap t
 sampling error), and the mean *discounted* return (γ of the run) over the episode: the objective that DQN
 and the oracle's value iteration optimise. The oracle maximises the discounted return, not the undiscounted
 300-step sum: a learned policy can exceed it on the latter, but not, beyond sampling error, on the former.
-With ``--copy`` each run's ``metrics.json``, ``reward_curve.png`` and ``model.pt`` are copied there. A run
+*POMDP yardstick*: what a belief-tracking agent with the learner's information reaches, read from
+``--yardstick`` (``benchmarks/pomdp_yardstick.py``): the best Monte Carlo return of its bound policies (QMDP,
+fast informed bound, point-based) on the learner's metric, a concrete policy's score and so reachable; the
+learned return divided by it is the *ratio to the yardstick*. With ``--copy`` each run's ``metrics.json``, ``reward_curve.png`` and ``model.pt`` are copied there. A run
 folder without ``model.pt`` gets its own final evaluation only (``-`` in the same-episode columns).
 """
 
@@ -72,11 +75,25 @@ def compare(run_dir: Path, episodes: int) -> dict:
     return {"metrics": metrics, "exact": exact, "same": same, "discounted": discounted}
 
 
-def table(results: dict[str, dict]) -> str:
+def yardsticks(path: Path) -> dict[str, tuple[str, dict]]:
+    """Per run name, the best bound policy of ``benchmarks/pomdp_yardstick.py`` (its name, its evaluation)."""
+    if not path.is_file():
+        return {}
+    best = {}
+    for row in json.loads(path.read_text())["rows"]:
+        policies = {k.removesuffix("_policy"): v for k, v in row.items() if k.endswith("_policy") and v}
+        if policies:
+            best[row["run"]] = max(policies.items(), key=lambda kv: kv[1]["return_mean"])
+    return best
+
+
+def table(results: dict[str, dict], yardstick: dict[str, tuple[str, dict]] | None = None) -> str:
+    yardstick = yardstick or {}
     lines = [
-        "| run | learned: greedy reward / episode | ratio to oracle | same episodes: learned / oracle (Monte Carlo) | "
+        "| run | learned: greedy reward / episode | ratio to oracle | POMDP yardstick: reward (trap rate) | "
+        "ratio to yardstick | same episodes: learned / oracle (Monte Carlo) | "
         "trap rate learned / oracle | discounted return learned / oracle | frames (episodes) | wall time | command |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results.items():
         m, final, same, disc = r["metrics"], r["metrics"]["final"], r["same"], r["discounted"]
@@ -89,9 +106,17 @@ def table(results: dict[str, dict]) -> str:
                 f"{same['learned']['trap_rate']:.3f} / {same['oracle']['trap_rate']:.3f} | "
                 f"{disc['learned']:,.1f} / {disc['oracle']:,.1f} | "
             )
+        if name in yardstick:
+            kind, bound = yardstick[name]
+            reached = (
+                f"{bound['return_mean']:,.1f} ({bound['trap_rate']:.3f}, {kind}) | "
+                f"{final['return_mean'] / bound['return_mean']:.3f} | "
+            )
+        else:
+            reached = "- | - | "
         lines.append(
             f"| {ROWS.get(name, name)} | {final['return_mean']:,.1f} ± {se:,.1f} | {final['ratio_to_oracle']:.3f} | "
-            f"{compared}"
+            f"{reached}{compared}"
             f"{m['frames'] / 1e6:.1f} M ({m['episodes']:,}) | {m['train_seconds'] / 60:.0f} min | {command(m)} |"
         )
     return "\n".join(lines)
@@ -103,12 +128,14 @@ def main() -> None:
     parser.add_argument("--copy", default=None, help="copy metrics and reward curves there (e.g. results/office)")
     parser.add_argument("--episodes", type=int, default=256, help="episodes of the same-seed comparison")
     parser.add_argument("--seed", type=int, default=0, help="which seed folder of each run")
+    parser.add_argument("--yardstick", type=Path, default=Path("results/pomdp_yardstick.json"),
+                        help="benchmarks/pomdp_yardstick.py's output (the POMDP yardstick columns)")  # fmt: skip
     args = parser.parse_args()
     torch.set_num_threads(1)
     runs = Path(args.runs)
     names = [n for n in ROWS if (runs / n / f"seed{args.seed}" / "metrics.json").is_file()]
     results = {name: compare(runs / name / f"seed{args.seed}", args.episodes) for name in names}
-    print(table(results))
+    print(table(results, yardsticks(args.yardstick)))
     if args.copy:
         for name in names:
             target = Path(args.copy) / name / f"seed{args.seed}"

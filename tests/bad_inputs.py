@@ -150,8 +150,8 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     ("GridWorld start=[]", lambda: GridWorld(". .", start=[]), MalformedMapError, r"start=\[\] must be"),
     ("GridWorld start='z'", lambda: GridWorld(". .", start="z"), MalformedMapError, r"start='z' is neither"),
     (
-        "GridWorld 300x300",
-        lambda: GridWorld("\n".join([" ".join(["."] * 300)] * 300)),
+        "GridWorld 300x300 dense",
+        lambda: GridWorld("\n".join([" ".join(["."] * 300)] * 300), tables="dense"),
         MalformedMapError,
         r"a 300x300 map \(90,000 free cells\) needs .* GiB",
     ),

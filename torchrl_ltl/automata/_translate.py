@@ -9,7 +9,9 @@ Spot told to give up determinising beyond the size that could still win. Spot tr
 level (on Owl's corpus as small as ``high`` in total, and faster). Spot's smallest (nondeterministic)
 generalized Büchi automaton never gave a smaller result on Owl's corpus and costs one more translation, so
 it is not tried. Each result is trimmed and merged; a construction stops early once it is far larger than
-the best so far; the results that may still win get the ε-jump reductions of :mod:`._jumps`.
+the best so far; the results that may still win get the ε-jump reductions of :mod:`._jumps`. Last, for a
+formula with a small deterministic Büchi automaton, Spot's SAT-based minimiser looks for a smaller one
+(:mod:`._minimal_dba`): it finds language-equivalent states that no bisimulation merges.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from ._budget import Budget
 from ._gfm import gfm_certificate
 from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
+from ._minimal_dba import minimal_dba
 from ._omega import OmegaAutomaton
 from ._semidet import (
     deterministic_part,
@@ -189,12 +192,14 @@ def _more_candidates(
 
 def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for an LTL formula."""
-    return _best(
+    best = _best(
         lambda *opts, xargs=None: spot.translate(formula, *opts, "medium", xargs=xargs),
         aps,
         budget=budget,
         extra=lambda limit: from_master_theorem(formula, aps, limit),
     )
+    smallest = minimal_dba(formula, aps, best.size(), budget)
+    return best if smallest is None or _rank(smallest) >= _rank(best) else smallest
 
 
 def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:

@@ -1,0 +1,55 @@
+"""The smallest deterministic Büchi automaton of a small recurrence formula, found by Spot's SAT-based minimiser.
+
+Spot's translations and our reductions merge only bisimilar states, so a deterministic result can keep
+states that are language-equivalent but not bisimilar: ``G(Fa | (b R c))`` is ``G(!c -> Fa)``, a
+two-state automaton, where the translations give four. Spot's ``sat_minimize`` searches for the smallest
+deterministic automaton of the same language with one Büchi set, and a deterministic automaton is an LDGBA
+without ε-jumps. A deterministic Büchi automaton exists only for recurrence properties (Manna–Pnueli
+classes up to ``R``), so the search is tried only on those; otherwise it would not terminate in useful time.
+The SAT problem grows quickly with the size of the automaton it starts from, so only small deterministic
+Büchi automata are given to it.
+"""
+
+from __future__ import annotations
+
+import spot
+
+from ._budget import Budget
+from ._semidet import from_deterministic
+from ._spot import read_twa
+from ._tables import ClassTables, reduce_tables
+
+__all__ = ["minimal_dba", "SAT_MAX_STATES"]
+
+#: Deterministic automata of at most this many states are given to the SAT-based minimiser. On Owl's corpus
+#: one of 8 states is minimised in at most a few tens of milliseconds; one of 11 took two seconds.
+SAT_MAX_STATES = 8
+#: Manna–Pnueli classes (``spot.mp_class``) with a deterministic Büchi automaton: bottom, guarantee, safety,
+#: obligation, recurrence.
+_RECURRENCE_CLASSES = frozenset("BGSOR")
+
+
+def minimal_dba(
+    formula: spot.formula, aps: tuple[str, ...], smaller_than: int, budget: Budget | None = None
+) -> ClassTables | None:
+    """A deterministic LDGBA of ``formula`` with fewer than ``smaller_than`` states (sink excluded), or None.
+
+    None when the formula has no deterministic Büchi automaton, when Spot's deterministic automaton is too
+    large to minimise (more than :data:`SAT_MAX_STATES` states), or when no smaller one exists.
+    """
+    if smaller_than <= 1 or spot.mp_class(formula) not in _RECURRENCE_CLASSES:
+        return None
+    if budget is not None:
+        budget.check()
+    det = spot.translate(formula, "generic", "deterministic", "medium", xargs=f"det-max-states={SAT_MAX_STATES}")
+    # Only a deterministic Büchi automaton is minimised: turning generalized or other acceptance into one Büchi
+    # set is a far larger SAT problem (an 8-state automaton with three sets ran for minutes).
+    if not spot.is_deterministic(det) or det.num_states() > SAT_MAX_STATES or not det.acc().is_buchi():
+        return None
+    # One state more than wanted: the minimiser's automata are complete, so they may hold a rejecting sink,
+    # which is not counted.
+    small = spot.sat_minimize(det, acc="Inf(0)", max_states=smaller_than)
+    if small is None:
+        return None
+    tables = reduce_tables(from_deterministic(read_twa(small, aps)))
+    return tables if tables.size() < smaller_than else None
