@@ -14,8 +14,9 @@ and the oracle's value iteration optimise. The oracle maximises the discounted r
 *POMDP yardstick*: what a belief-tracking agent with the learner's information reaches, read from
 ``--yardstick`` (``benchmarks/pomdp_yardstick.py``): the best Monte Carlo return of its bound policies (QMDP,
 fast informed bound, point-based) on the learner's metric, a concrete policy's score and so reachable; the
-learned return divided by it is the *ratio to the yardstick*. With ``--copy`` each run's ``metrics.json``, ``reward_curve.png`` and ``model.pt`` are copied there. A run
-folder without ``model.pt`` gets its own final evaluation only (``-`` in the same-episode columns).
+learned return divided by it is the *ratio to the yardstick*. With ``--copy`` each run's ``metrics.json``,
+``reward_curve.png`` and ``model.pt`` are copied there. A run folder without ``model.pt`` gets its own final
+evaluation only (``-`` in the same-episode columns).
 """
 
 from __future__ import annotations
