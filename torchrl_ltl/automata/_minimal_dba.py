@@ -5,7 +5,7 @@ states that are language-equivalent but not bisimilar: ``G(Fa | (b R c))`` is ``
 two-state automaton, where the translations give four. Spot's ``sat_minimize`` searches for the smallest
 deterministic automaton of the same language with one Büchi set, and a deterministic automaton is an LDGBA
 without ε-jumps. A deterministic Büchi automaton exists only for recurrence properties (Manna–Pnueli
-classes up to ``R``), so the search is tried only on those; otherwise it would not terminate in useful time.
+classes up to ``R``), so the search is tried only on formulas of the syntactic recurrence class.
 The SAT problem grows quickly with the size of the automaton it starts from, so only small deterministic
 Büchi automata are given to it.
 """
@@ -22,11 +22,9 @@ from ._tables import ClassTables, reduce_tables
 __all__ = ["minimal_dba", "SAT_MAX_STATES"]
 
 #: Deterministic automata of at most this many states are given to the SAT-based minimiser. On Owl's corpus
-#: one of 8 states is minimised in at most a few tens of milliseconds; one of 11 took two seconds.
-SAT_MAX_STATES = 8
-#: Manna–Pnueli classes (``spot.mp_class``) with a deterministic Büchi automaton: bottom, guarantee, safety,
-#: obligation, recurrence.
-_RECURRENCE_CLASSES = frozenset("BGSOR")
+#: those of up to 7 states take at most 0.2 s; proving that an 8-state one (``GF(a & XXXb)``) is minimal ran
+#: for more than 5 s.
+SAT_MAX_STATES = 7
 
 
 def minimal_dba(
@@ -37,11 +35,16 @@ def minimal_dba(
     None when the formula has no deterministic Büchi automaton, when Spot's deterministic automaton is too
     large to minimise (more than :data:`SAT_MAX_STATES` states), or when no smaller one exists.
     """
-    if smaller_than <= 1 or spot.mp_class(formula) not in _RECURRENCE_CLASSES:
+    # The syntactic class is read off the formula at no cost (``spot.mp_class`` may translate and determinise);
+    # it covers every formula of Owl's corpus that the minimiser made smaller.
+    # Our result is rarely far above Spot's deterministic automaton, so one far above SAT_MAX_STATES means Spot's
+    # is too: its translation (slow on long formulas) is not asked for.
+    if not 1 < smaller_than <= 2 * SAT_MAX_STATES or not formula.is_syntactic_recurrence():
         return None
     if budget is not None:
         budget.check()
-    det = spot.translate(formula, "generic", "deterministic", "medium", xargs=f"det-max-states={SAT_MAX_STATES}")
+    # Spot's bound is on the automaton before its simplifications, which often halve it.
+    det = spot.translate(formula, "generic", "deterministic", "medium", xargs=f"det-max-states={4 * SAT_MAX_STATES}")
     # Only a deterministic Büchi automaton is minimised: turning generalized or other acceptance into one Büchi
     # set is a far larger SAT problem (an 8-state automaton with three sets ran for minutes).
     if not spot.is_deterministic(det) or det.num_states() > SAT_MAX_STATES or not det.acc().is_buchi():
