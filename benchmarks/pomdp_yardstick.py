@@ -50,8 +50,10 @@ from torchrl_ltl.evaluation import (
     point_based_lower_bound,
     qmdp_bound,
 )
+from torchrl_ltl.training import EvalConfig
 
-FINAL_EPISODES, FINAL_SEED = 256, 54321  # the final evaluation of the learners (EvalConfig)
+# The learners' final evaluation: the same episodes, so the yardstick and the learned scores compare.
+FINAL_EPISODES, FINAL_SEED = EvalConfig().final_episodes, EvalConfig().final_seed
 
 
 @dataclass(frozen=True)

@@ -244,6 +244,24 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     ),
     ("config unknown key", lambda: load_config({"optim": {"lrr": 1}}, DQNConfig), ConfigError, r"Key 'lrr' not in"),
     (
+        "config collector.workers=2 with sync",
+        lambda: load_config({"collector": {"workers": 2}}, DQNConfig),
+        ConfigError,
+        r"collector\.workers=2 with collector\.kind=sync",
+    ),
+    (
+        "config collector workers not dividing num_envs",
+        lambda: load_config({"collector": {"kind": "multi_sync", "workers": 3}}, DQNConfig),
+        ConfigError,
+        r"env\.num_envs=64 is not a multiple of .*workers=3",
+    ),
+    (
+        "config multi_async with n-step returns",
+        lambda: load_config({"collector": {"kind": "multi_async", "workers": 2}, "loss": {"n_steps": 3}}, DQNConfig),
+        ConfigError,
+        r"loss\.n_steps=3 with .*async",
+    ),
+    (
         "config unknown choice",
         lambda: load_config({"env": {"world": "moon"}}, DQNConfig),
         ConfigError,

@@ -35,6 +35,18 @@ def _check_count(name: str, value: object, owner: str) -> int:
     return value
 
 
+def _product_oracle(belief: BeliefFilter, gamma: float) -> Oracle:
+    """The fully observable oracle of the product ``belief`` filters over (same reward, mode and sink)."""
+    return Oracle(
+        belief.model,
+        belief.ldgba,
+        gamma=gamma,
+        reward=belief.reward,
+        reward_mode=belief.reward_mode,
+        terminate_on_sink=belief.terminate_on_sink,
+    )
+
+
 def qmdp_bound(belief: BeliefFilter, gamma: float = DEFAULT_GAMMA, *, oracle: Oracle | None = None) -> BeliefValue:
     """QMDP: ``V(b, z) = max_a sum_s b(s) Q*(s, z, a)`` with the fully observable product's ``Q*``.
 
@@ -51,14 +63,7 @@ def qmdp_bound(belief: BeliefFilter, gamma: float = DEFAULT_GAMMA, *, oracle: Or
     """
     gamma = _check_gamma(gamma, "qmdp_bound")
     if oracle is None:
-        oracle = Oracle(
-            belief.model,
-            belief.ldgba,
-            gamma=gamma,
-            reward=belief.reward,
-            reward_mode=belief.reward_mode,
-            terminate_on_sink=belief.terminate_on_sink,
-        )
+        oracle = _product_oracle(belief, gamma)
     elif abs(oracle.gamma - gamma) > 0 or oracle.tables.num_states != belief.num_z:
         raise ConfigError(
             f"qmdp_bound: the oracle has gamma={oracle.gamma} and Z={oracle.tables.num_states}, the bound "
@@ -138,14 +143,7 @@ def fast_informed_bound(
     max_iter = _check_count("max_iter", max_iter, "fast_informed_bound")
     if not tol > 0:
         raise ConfigError(f"fast_informed_bound: tol={tol!r} must be > 0.")
-    q = Oracle(
-        belief.model,
-        belief.ldgba,
-        gamma=gamma,
-        reward=belief.reward,
-        reward_mode=belief.reward_mode,
-        terminate_on_sink=belief.terminate_on_sink,
-    ).q_values()
+    q = _product_oracle(belief, gamma).q_values()
     A, E = belief.num_actions, belief.num_eps
     sp = _Sparse(belief)
     a_ids = torch.arange(A)[None, :, None]
