@@ -52,9 +52,10 @@ def test_workers_run_the_trainers_weights_and_epsilon(envs, kind):
     schedule = EpsilonSchedule("linear", eps_init=1.0, eps_end=0.0, annealing_frames=1000)
     cfg = CollectorConfig(kind=kind, workers=2, frames_per_batch=NUM_ENVS * STEPS)
     collector = make_collector(envs, TensorDictSequential(actor, egreedy), cfg)
-    # A batch already in flight when the trainer updates is collected with the weights before: an asynchronous
-    # worker's next batch, hence one batch per worker to skip before the new weights must show.
-    stale = 2 if kind == "multi_async" else 0
+    # A batch already in flight when the trainer updates is collected with the weights before. Synchronous
+    # collectors have none; an asynchronous worker may have one queued and one under way, so up to two per
+    # worker come before the new weights must show (each batch is collected with one version of the weights).
+    stale = 2 * cfg.workers if kind == "multi_async" else 0
     try:
         collector.update_policy_weights_()  # as the Trainer does before its first batch
         batches = iter(collector)
@@ -68,9 +69,11 @@ def test_workers_run_the_trainers_weights_and_epsilon(envs, kind):
             for parameter in actor.parameters():
                 parameter.add_(torch.randn_like(parameter))
         collector.update_policy_weights_()
-        for _ in range(stale):
-            next(batches)
         batch = as_env_time(next(batches))
+        for _ in range(stale):
+            if _non_greedy(batch) == 0.0:
+                break
+            batch = as_env_time(next(batches))
         assert _non_greedy(batch) == 0.0
         # The Q-values the workers acted on are the trainer's new network's, not the old one's.
         recomputed = actor(batch.select(*actor.in_keys, "action_mask").clone())["action_value"]
