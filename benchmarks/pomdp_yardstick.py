@@ -53,7 +53,8 @@ from torchrl_ltl.evaluation import (
 from torchrl_ltl.training import EvalConfig
 
 # The learners' final evaluation: the same episodes, so the yardstick and the learned scores compare.
-FINAL_EPISODES, FINAL_SEED = EvalConfig().final_episodes, EvalConfig().final_seed
+_EVAL = EvalConfig()
+FINAL_EPISODES, FINAL_SEED = _EVAL.final_episodes, _EVAL.final_seed
 
 
 @dataclass(frozen=True)

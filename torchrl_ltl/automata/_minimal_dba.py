@@ -32,8 +32,9 @@ def minimal_dba(
 ) -> ClassTables | None:
     """A deterministic LDGBA of ``formula`` with fewer than ``smaller_than`` states (sink excluded), or None.
 
-    None when the formula has no deterministic Büchi automaton, when Spot's deterministic automaton is too
-    large to minimise (more than :data:`SAT_MAX_STATES` states), or when no smaller one exists.
+    None when the formula is not of the syntactic recurrence class, when ``smaller_than`` is far above what the
+    minimiser starts from (more than ``2 * SAT_MAX_STATES``), when Spot's deterministic automaton is not a
+    Büchi automaton of at most :data:`SAT_MAX_STATES` states, or when no smaller one exists.
     """
     # The syntactic class is read off the formula at no cost (``spot.mp_class`` may translate and determinise);
     # it covers every formula of Owl's corpus that the minimiser made smaller.
@@ -49,8 +50,8 @@ def minimal_dba(
     # set is a far larger SAT problem (an 8-state automaton with three sets ran for minutes).
     if not spot.is_deterministic(det) or det.num_states() > SAT_MAX_STATES or not det.acc().is_buchi():
         return None
-    # One state more than wanted: the minimiser's automata are complete, so they may hold a rejecting sink,
-    # which is not counted.
+    # Up to smaller_than states, one more than wanted: the minimiser's automata are complete, so they may hold a
+    # rejecting sink, which is not counted.
     small = spot.sat_minimize(det, acc="Inf(0)", max_states=smaller_than)
     if small is None:
         return None

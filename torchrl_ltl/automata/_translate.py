@@ -198,8 +198,8 @@ def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budge
         budget=budget,
         extra=lambda limit: from_master_theorem(formula, aps, limit),
     )
-    smallest = minimal_dba(formula, aps, best.size(), budget)
-    return best if smallest is None or _rank(smallest) >= _rank(best) else smallest
+    smaller = minimal_dba(formula, aps, best.size(), budget)  # has fewer states than best whenever found
+    return best if smaller is None else smaller
 
 
 def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
