@@ -8,7 +8,7 @@ import torch
 
 from .errors import ConfigError
 
-__all__ = ["check_device", "check_finite", "check_seed", "check_steps"]
+__all__ = ["check_device", "check_finite", "check_gamma", "check_seed", "check_steps"]
 
 #: Seeds are 64-bit unsigned integers (``torch.Generator.manual_seed``'s range).
 SEED_LIMIT = 2**64
@@ -67,6 +67,20 @@ def check_finite(name: str, value: object, owner: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ConfigError(f"{owner}: {name}={value!r} must be a finite number, e.g. {name}=10.0.")
     return float(value)
+
+
+def check_gamma(gamma: object, owner: str) -> float:
+    """``gamma`` as a float if it is a real number strictly between 0 and 1 (value iteration needs ``gamma < 1``).
+
+    Examples:
+        >>> check_gamma(1.0, "Oracle")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        torchrl_ltl.errors.ConfigError: Oracle: gamma=1.0 must lie strictly between 0 and 1 ...
+    """
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.0 < gamma < 1.0:
+        raise ConfigError(f"{owner}: gamma={gamma!r} must lie strictly between 0 and 1 for value iteration.")
+    return float(gamma)
 
 
 def check_steps(steps: object, owner: str, *, minimum: int = 0) -> int:

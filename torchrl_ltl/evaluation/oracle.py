@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from .._checks import check_finite, check_steps
+from .._checks import check_finite, check_gamma, check_steps
 from ..automata import LDGBA, LabelProjection, product_tables
 from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
@@ -72,8 +72,7 @@ class Oracle:
         tol: float = 1e-6,
         max_iter: int = 1_000_000,
     ) -> None:
-        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.0 < gamma < 1.0:
-            raise ConfigError(f"gamma={gamma!r} must lie strictly between 0 and 1 for value iteration.")
+        gamma = check_gamma(gamma, "Oracle")
         check_finite("reward", reward, "Oracle")
         if isinstance(ldgba, str):  # an LTL formula over the world's propositions
             ldgba = LDGBA.from_ltl(ldgba, aps=model.aps)

@@ -10,11 +10,12 @@ from __future__ import annotations
 import torch
 from tqdm import tqdm
 
+from .._checks import check_gamma
 from ..defaults import DEFAULT_GAMMA
 from ..errors import ConfigError
 from .belief import BeliefFilter
 from .belief_value import BeliefValue
-from .pomdp_bounds import _check_count, _check_gamma, _Sparse
+from .pomdp_bounds import _check_count, _Sparse
 
 __all__ = ["point_based_lower_bound"]
 
@@ -172,7 +173,7 @@ def point_based_lower_bound(
         True
     """
     owner = "point_based_lower_bound"
-    gamma = _check_gamma(gamma, owner)
+    gamma = check_gamma(gamma, owner)
     iterations, chunk = _check_count("iterations", iterations, owner), _check_count("chunk", chunk, owner)
     if isinstance(evaluation_sweeps, bool) or not isinstance(evaluation_sweeps, int) or evaluation_sweeps < 0:
         raise ConfigError(f"{owner}: evaluation_sweeps={evaluation_sweeps!r} must be an integer >= 0.")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import torch
 from tqdm import tqdm
 
+from .._checks import check_gamma
 from ..defaults import DEFAULT_GAMMA
 from ..errors import ConfigError
 from .belief import BeliefFilter
@@ -21,12 +22,6 @@ from .belief_value import BeliefValue
 from .oracle import Oracle
 
 __all__ = ["LookaheadValue", "collect_beliefs", "fast_informed_bound", "qmdp_bound"]
-
-
-def _check_gamma(gamma: object, owner: str) -> float:
-    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.0 < gamma < 1.0:
-        raise ConfigError(f"{owner}: gamma={gamma!r} must lie strictly between 0 and 1.")
-    return float(gamma)
 
 
 def _check_count(name: str, value: object, owner: str) -> int:
@@ -61,7 +56,7 @@ def qmdp_bound(belief: BeliefFilter, gamma: float = DEFAULT_GAMMA, *, oracle: Or
         >>> qmdp.initial_value(belief) <= oracle.initial_value() + 1e-4  # value iteration stops at 1e-6
         True
     """
-    gamma = _check_gamma(gamma, "qmdp_bound")
+    gamma = check_gamma(gamma, "qmdp_bound")
     if oracle is None:
         oracle = _product_oracle(belief, gamma)
     elif abs(oracle.gamma - gamma) > 0 or oracle.tables.num_states != belief.num_z:
@@ -139,7 +134,7 @@ def fast_informed_bound(
         >>> fib.initial_value(belief) <= qmdp_bound(belief, 0.9).initial_value(belief) + 1e-9
         True
     """
-    gamma = _check_gamma(gamma, "fast_informed_bound")
+    gamma = check_gamma(gamma, "fast_informed_bound")
     max_iter = _check_count("max_iter", max_iter, "fast_informed_bound")
     if not tol > 0:
         raise ConfigError(f"fast_informed_bound: tol={tol!r} must be > 0.")
@@ -283,7 +278,7 @@ class LookaheadValue:
     """
 
     def __init__(self, belief: BeliefFilter, value: BeliefValue, gamma: float) -> None:
-        self.belief, self.value, self.gamma = belief, value, _check_gamma(gamma, "LookaheadValue")
+        self.belief, self.value, self.gamma = belief, value, check_gamma(gamma, "LookaheadValue")
         self._sparse = _Sparse(belief)
 
     def evaluate(self, b: torch.Tensor, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
