@@ -17,8 +17,8 @@ evaluated policy, scored by the final evaluation on held-out episodes), the rewa
 the logger's files (W&B offline run or CSV). SIGINT / SIGTERM stop the run with a checkpoint; ``resume=true``
 continues it.
 
-The script reads top to bottom: config and run folder; world and task automaton; envs; oracle; Q-network and
-ε-greedy policy; replay buffer, learner, collector; the training loop; final evaluation and outputs.
+The script reads top to bottom: config and run folder; world and task automaton; envs; oracle and yardstick;
+Q-network and ε-greedy policy; replay buffer, learner, collector; the training loop; final evaluation and outputs.
 """
 
 from __future__ import annotations
@@ -49,11 +49,12 @@ from torchrl_ltl.training import (
     run_length,
     start_run,
     task_world,
+    task_yardstick,
     torch_threads,
 )
 
 #: The evaluation metrics printed after each evaluation and in the final summary line.
-SUMMARY = ("return_mean", "ratio_to_oracle", "trap_rate")
+SUMMARY = ("return_mean", "ratio_to_oracle", "ratio_to_yardstick", "trap_rate")
 
 
 def train(cfg: DictConfig) -> dict:
@@ -81,12 +82,17 @@ def train(cfg: DictConfig) -> dict:
     eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed, steps=eval_steps)
 
     # Exact optimum of the fully observable product (same reward, discount and episode length).
-    oracle_return = None
+    oracle = oracle_return = None
     if config.eval.oracle:
         with torch_threads(1):  # value iteration is thousands of tiny ops: extra threads only slow it down
             oracle = Oracle(model, ldgba, gamma=config.loss.gamma, reward=config.env.reward,
                             reward_mode=str(config.env.reward_mode))  # fmt: skip
             oracle_return = oracle.expected(eval_steps)["return_mean"]
+
+    # What an agent that sees only observations, its moves and q reaches: the QMDP policy over the exact belief,
+    # on the final evaluation's episodes, where that belief is tractable (eval.yardstick).
+    yardstick = task_yardstick(config, model, ldgba, steps=eval_steps, oracle=oracle)
+    yardstick_return = yardstick.get("return_mean")
 
     # Q-network wired to the env's specs, greedy actor + mask-aware ε-greedy exploration.
     # On config.device with the envs and the replay buffer, so that no batch changes device on the way.
@@ -107,7 +113,8 @@ def train(cfg: DictConfig) -> dict:
 
     # The training loop: logging, evaluations (the best policy kept), checkpoints, SIGINT/SIGTERM.
     def evaluate_greedy(episodes: int, seed: int) -> dict:
-        return evaluate(eval_env, actor, episodes=episodes, steps=eval_steps, seed=seed, oracle=oracle_return)
+        return evaluate(eval_env, actor, episodes=episodes, steps=eval_steps, seed=seed, oracle=oracle_return,
+                        yardstick=yardstick_return)  # fmt: skip
 
     trainer = Trainer(config, run, collector=collector, buffer=buffer, store=store, learners=[learner],
                       explorers=[egreedy], schedule=schedule, total_frames=total_frames, evaluate=evaluate_greedy,
@@ -122,6 +129,7 @@ def train(cfg: DictConfig) -> dict:
     score = paper_score(result.episode_returns, block=setting.curve_block)
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle_return": oracle_return,
+        "yardstick": yardstick,
         "paper_result": config.paper_result, **{k: result.progress[k] for k in ("frames", "episodes", "updates")},
         "train_seconds": result.train_seconds, "eval_seconds": result.progress["eval_seconds"],
         "stopped_early": result.stopped_early, "final": final, "final_last": final_last, "best": result.best,

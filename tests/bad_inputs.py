@@ -40,8 +40,8 @@ from torchrl_ltl.errors import (
     UnknownPropositionError,
 )
 from torchrl_ltl.evaluation import JointOracle, Oracle, evaluate, evaluate_agents
-from torchrl_ltl.training import DQNConfig, RunCheckpoint, WarehouseConfig, load_config
-from torchrl_ltl.transforms import AutomatonHistory, Labeller, LDGBAProduct, ObservationWindow
+from torchrl_ltl.training import DQNConfig, RunCheckpoint, WarehouseConfig, load_config, task_world, task_yardstick
+from torchrl_ltl.transforms import AutomatonHistory, Labeller, LDGBAProduct, ObservationWindow, PreviousAction
 
 TASK2 = "GF(a & F b) & G !c"
 
@@ -66,9 +66,9 @@ def _oracle() -> Oracle:
     return Oracle(_model(), TASK2)
 
 
-def _evaluate(policy, oracle) -> None:
+def _evaluate(policy, oracle, yardstick=None) -> None:
     env = make_product_env(_model(), TASK2, num_envs=2, seed=0)
-    evaluate(env, policy, episodes=2, steps=3, oracle=oracle)
+    evaluate(env, policy, episodes=2, steps=3, oracle=oracle, yardstick=yardstick)
 
 
 def _damaged_checkpoint(how: str, component: str) -> None:
@@ -216,9 +216,15 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         "evaluate oracle=0.0",
         lambda: _evaluate(_oracle().policy(), 0.0),
         ConfigError,
-        r"oracle's expected return is 0\.0",
+        r"oracle's return is 0\.0",
     ),
-    ("evaluate oracle=nan", lambda: _evaluate(_oracle().policy(), math.nan), ConfigError, r"expected return is nan"),
+    ("evaluate oracle=nan", lambda: _evaluate(_oracle().policy(), math.nan), ConfigError, r"oracle's return is nan"),
+    (
+        "evaluate yardstick=-1.0",
+        lambda: _evaluate(_oracle().policy(), None, -1.0),
+        ConfigError,
+        r"yardstick's return is -1\.0.*yardstick=None",
+    ),
     (
         "evaluate_agents policy=None",
         lambda: evaluate_agents(make_warehouse_env(2), None, episodes=2, steps=3),
@@ -274,6 +280,29 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"loss\.gamma=null",
     ),
     (
+        "warehouse config eval.yardstick=true",
+        lambda: load_config({"eval": {"yardstick": True}}, WarehouseConfig),
+        ConfigError,
+        r"eval\.yardstick=true: the warehouse has no belief yardstick",
+    ),
+    (
+        "config eval.yardstick=true without the oracle",
+        lambda: load_config({"eval": {"yardstick": True, "oracle": False}}, DQNConfig),
+        ConfigError,
+        r"eval\.yardstick=true with eval\.oracle=false",
+    ),
+    (
+        "task_yardstick eval.yardstick=true with random ε-jumps",
+        lambda: _yardstick(
+            {
+                "env": {"task": "task1", "automaton": "authors", "epsilon": "random", "epsilon_prob": 0.05},
+                "eval": {"yardstick": True},
+            }
+        ),  # fmt: skip
+        ConfigError,
+        r"eval\.yardstick=true: epsilon='random'.*set eval\.yardstick=null or false",
+    ),
+    (
         "resume into an unwritable run_dir",
         lambda: _start({"run_dir": "/proc/torchrl_ltl_run"}),
         ConfigError,
@@ -288,6 +317,13 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     ("Labeller probability 1.5", lambda: _label(lambda x: x[..., :2].abs() + 1.5), ProbabilityError, r"\[0, 1\]"),
     ("Labeller batch shape", lambda: _label(lambda x: torch.zeros(5, 2)), ShapeError, r"shape \[5, 2\] for a batch"),
     ("Labeller missing key", lambda: _label(_left, in_keys=["pixels"]), ConfigError, r"no 'pixels'"),
+    (
+        "PreviousAction in_key=out_key",
+        lambda: PreviousAction(4, "obs", "obs"),
+        ConfigError,
+        r"both 'obs'.*another out_key",
+    ),
+    ("PreviousAction num_actions=0", lambda: PreviousAction(0), ConfigError, r"num_actions must be an .*got 0"),
     ("HoldWrapper not an env", lambda: HoldWrapper(_model()), ConfigError, r"must be a TorchRL EnvBase, got PLPOMDP"),
     ("HoldWrapper env with hold", lambda: HoldWrapper(PLPOMDPEnv(_model())), ConfigError, r"already takes a 'hold'"),
     ("HoldWrapper vectorised env", lambda: HoldWrapper(_vectorised()), ConfigError, r"batch size \[3\] and steps"),
@@ -307,6 +343,13 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         for how in ("truncate", "zero", "delete")
     ],
 ]
+
+
+def _yardstick(overrides: dict) -> None:
+    config = load_config(overrides, DQNConfig)
+    model, setting, ldgba = task_world(config.env)
+    oracle = Oracle(model, ldgba, gamma=setting.gamma)
+    task_yardstick(config, model, ldgba, steps=10, oracle=oracle)
 
 
 def _start(overrides: dict) -> None:

@@ -19,6 +19,7 @@ env:
   history: q               # the agent knows the task: automaton-state history
   history_size: 3          # k = 3, the paper's Task 2 value ("other settings as in Section 5a")
   max_steps: null          # the paper's 300 steps per episode
+  previous_action: true    # each window slot holds its move too: one direction aliases too much without them
 collector:
   total_frames: null       # the paper's 10,000 episodes x 300 steps = 3 M frames
 loss:

@@ -13,10 +13,18 @@ from torchrl.envs import Compose, EnvBase, ParallelEnv, SerialEnv, TransformedEn
 
 from torchrl_ltl.automata import authors_automaton, product_tables
 from torchrl_ltl.envs import PLPOMDPEnv, RowResetEnv, make_product_env, paper_gridworld, resets_rows
-from torchrl_ltl.transforms import PAD_ID, AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow
+from torchrl_ltl.transforms import (
+    PAD_ID,
+    AutomatonHistory,
+    LabelHistory,
+    LDGBAProduct,
+    ObservationWindow,
+    PreviousAction,
+)
 
 WINDOW, HISTORY, MAX_STEPS = 4, 3, 7
-CASES = [("task2", "q"), ("task1", "q"), ("task2", "label")]  # task1 has ε-jumps (held rows)
+# task1 has ε-jumps (held rows); "+moves": the window also holds the last world move (PreviousAction)
+CASES = [("task2", "q"), ("task1", "q"), ("task2", "label"), ("task1", "q+moves")]
 
 
 def _world(num_envs: int, seed: int) -> PLPOMDPEnv:
@@ -24,8 +32,11 @@ def _world(num_envs: int, seed: int) -> PLPOMDPEnv:
 
 
 def _transforms(task: str, history: str) -> Compose:
+    history, moves = history.removesuffix("+moves"), history.endswith("+moves")
     memory = AutomatonHistory(HISTORY) if history == "q" else LabelHistory(HISTORY)
-    return Compose(LDGBAProduct(authors_automaton(task)), ObservationWindow(WINDOW), memory)
+    before = [PreviousAction(4)] if moves else []
+    window = ObservationWindow(WINDOW, in_key=before[0].out_key if moves else "observation")
+    return Compose(LDGBAProduct(authors_automaton(task)), *before, window, memory)
 
 
 def row_reset_env(task: str = "task2", history: str = "q", num_envs: int = 32, seed: int = 0) -> RowResetEnv:
@@ -34,8 +45,9 @@ def row_reset_env(task: str = "task2", history: str = "q", num_envs: int = 32, s
         authors_automaton(task),
         num_envs=num_envs,
         obs_window=WINDOW,
-        history=history,
+        history=history.removesuffix("+moves"),
         history_size=HISTORY,
+        previous_action=history.endswith("+moves"),
         max_steps=MAX_STEPS,
         seed=seed,
     )
@@ -80,7 +92,11 @@ def _check_fresh(env: RowResetEnv, root: TensorDictBase, rows: torch.Tensor, his
     """Rows ``rows`` of ``root`` hold a reset: window of the first observation, history [-1, .., -1, v0], q0."""
     product = env.transform[0]
     tables = product_tables(product.ldgba)
+    history, moves = history.removesuffix("+moves"), history.endswith("+moves")
     obs = root["observation"][rows]
+    if moves:  # the move part is zero at reset
+        obs = torch.cat([obs, obs.new_zeros(len(obs), 4)], -1)
+        assert torch.equal(root["observation_and_action"][rows], obs)
     assert torch.equal(root["observation_window"][rows], obs[:, None].expand(-1, WINDOW, -1))
     q0 = tables.initial[root["label"][rows]]
     assert torch.equal(root["q"][rows], q0)

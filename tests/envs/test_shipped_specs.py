@@ -39,10 +39,10 @@ def _paper_stack(name: str, num_envs: int = 3, **kwargs):
     )  # fmt: skip
 
 
-def _office_stack(setting: str, task: str, num_envs: int = 3):
+def _office_stack(setting: str, task: str, num_envs: int = 3, **kwargs):
     paper = office_setting(setting, task)
     model = office_model(setting, task=task)
-    return make_product_env(model, paper.formula, num_envs=num_envs, max_steps=20, history_size=5, seed=0)
+    return make_product_env(model, paper.formula, num_envs=num_envs, max_steps=20, history_size=5, seed=0, **kwargs)
 
 
 @pytest.mark.parametrize("name", sorted(PAPER_GRIDWORLDS))
@@ -77,9 +77,11 @@ def test_gymnasium_ids_through_torchrl(env_id):
 
 
 @pytest.mark.parametrize("task", sorted(OFFICE_TASKS))
-def test_pybullet_office_and_its_product_stack(task):
+@pytest.mark.parametrize("observation", ["four_direction", "one_direction"])
+def test_pybullet_office_and_its_product_stack(task, observation):
+    # The one-direction experiments also window the moves (PreviousAction): the robot's stack must too.
     _check(as_torchrl_env(OfficeBulletEnv(success=1.0)))
-    setting = office_setting("four_direction", task)
-    tabular = _office_stack("four_direction", task, num_envs=1)
-    bullet = OfficeBulletEnv("four_direction", start=setting.start, render_size=32)
+    setting = office_setting(observation, task)
+    tabular = _office_stack(observation, task, num_envs=1, previous_action=observation == "one_direction")
+    bullet = OfficeBulletEnv(observation, start=setting.start, render_size=32)
     _check(bullet_product_env(tabular, bullet, seed=0))

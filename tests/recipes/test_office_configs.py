@@ -16,6 +16,8 @@ from .conftest import OFFICE_EXPERIMENTS
 # Oracle return per 300-step episode (benchmarks/oracle_values.py; the README's oracle table).
 ORACLE = {"task1": 379.4, "task2": 2689.3}
 FEATURES = {"four_direction": 16, "one_direction": 7}
+# The one-direction experiments window each observation with the move that led to it (4 moves, one-hot).
+WINDOW_FEATURES = {"four_direction": 16, "one_direction": 7 + 4}
 
 
 def test_the_four_office_experiments_exist():
@@ -35,6 +37,11 @@ def test_office_experiment_runs(recipe, make_cfg, experiment, tmp_path):
     assert metrics["oracle_return"] == pytest.approx(ORACLE[task], abs=0.05)
     final = metrics["final"]
     assert final["episodes"] == 4 and final["steps"] == 300 and 0.0 <= final["ratio_to_oracle"]
+    # The belief yardstick on the final evaluation's episodes, and every evaluation's ratio to it.
+    yardstick = metrics["yardstick"]
+    assert yardstick["policy"] == "qmdp_belief" and yardstick["episodes"] == 4 and yardstick["steps"] == 300
+    assert final["ratio_to_yardstick"] == pytest.approx(final["return_mean"] / yardstick["return_mean"])
+    assert all("ratio_to_yardstick" in e for e in metrics["evaluations"])
     run = tmp_path / "run"
     assert json.loads((run / "metrics.json").read_text())["config"]["env"]["observation_setting"] == setting
     # The office has no grid figure: its path is drawn in PyBullet by recipes/bullet_office.py.
@@ -46,10 +53,10 @@ def test_office_experiment_runs(recipe, make_cfg, experiment, tmp_path):
     assert (paper.max_steps, paper.gamma, model.num_features) == (300, 0.99, FEATURES[setting])
     saved = torch.load(run / "model.pt", weights_only=False)["actor"]
     observation_lstm = [v for k, v in saved.items() if k.endswith("weight_ih_l0")]
-    assert FEATURES[setting] in {w.shape[1] for w in observation_lstm}
+    assert WINDOW_FEATURES[setting] in {w.shape[1] for w in observation_lstm}
     env = make_task_env(config.env, model, ldgba, num_envs=2, max_steps=300, seed=0)
     td = env.reset()
-    assert td["observation_window"].shape == (2, 5, FEATURES[setting])
+    assert td["observation_window"].shape == (2, 5, WINDOW_FEATURES[setting])
     assert td["q_history"].shape == (2, cfg.env.history_size)
     start = model.state_names[int(td["state"][0])]
     assert start == {"task1": "b (1, 0)", "task2": "(3, 1)"}[task]

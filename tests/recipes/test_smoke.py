@@ -27,6 +27,11 @@ def test_experiment_runs(recipe, make_cfg, experiment, tmp_path):
     final = metrics["final"]
     assert final["episodes"] == 4 and final["steps"] == 25
     assert 0.0 <= final["ratio_to_oracle"] and metrics["oracle_return"] > 0
+    # Every grid product is small enough for the exact belief (the random ε-jumps of the paper's preset aside).
+    if cfg.env.epsilon == "action":
+        assert metrics["yardstick"]["episodes"] == 4 and final["ratio_to_yardstick"] >= 0.0
+    else:
+        assert "epsilon='random'" in metrics["yardstick"]["skipped"] and "ratio_to_yardstick" not in final
     on_disk = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert on_disk["final"] == final and on_disk["config"]["name"] == experiment
     saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)

@@ -31,6 +31,7 @@ from torchrl_ltl.transforms import (
     LDGBAProduct,
     ObservationWindow,
     PartnerMessage,
+    PreviousAction,
 )
 
 A = "agents"
@@ -140,6 +141,12 @@ CASES = {
     "LDGBAProduct": Case(_front, _product, ("q", "action_mask", "accepting", "epsilon_step"), ("world", "gym")),
     "ObservationWindow": Case(
         _with_product(fg_a_or_gf_b), lambda w, off: ObservationWindow(3), ("observation_window",), ("world", "gym")
+    ),
+    "PreviousAction": Case(
+        _with_product(fg_a_or_gf_b),
+        lambda w, off: PreviousAction(w.num_actions),
+        ("observation_and_action",),
+        ("world", "gym"),
     ),
     "AutomatonHistory": Case(
         _with_product(fg_a_or_gf_b), lambda w, off: AutomatonHistory(3), ("q_history",), ("world", "gym")
@@ -310,6 +317,12 @@ def _semantics(name: str, td: TensorDictBase) -> None:
     elif name == "ObservationWindow":
         moved = ~nxt["epsilon_step"]
         assert torch.equal(nxt["observation_window"][..., -1, :][moved], nxt["observation"][moved])
+    elif name == "PreviousAction":
+        moved, width = ~nxt["epsilon_step"], nxt["observation"].shape[-1]
+        assert torch.equal(nxt["observation_and_action"][..., :width], nxt["observation"])
+        move = nxt["observation_and_action"][..., width:]
+        assert torch.equal(move[moved].argmax(-1), td["action"][moved]) and (move[moved].sum(-1) == 1).all()
+        assert torch.equal(move[~moved], td["observation_and_action"][..., width:][~moved])
     elif name.startswith("AutomatonHistory"):
         visited = nxt.get("visited", torch.zeros_like(nxt["q"]))
         value = nxt["q"] * (4 if "visited" in nxt.keys() else 1) + visited

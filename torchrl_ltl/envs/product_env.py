@@ -12,7 +12,7 @@ from torchrl.envs import Compose, TransformedEnv
 from ..automata import LDGBA, LabelProjection
 from ..defaults import DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
-from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, PartnerMessage
+from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, PartnerMessage, PreviousAction
 from .gridworld import GridWorld
 from .plpomdp import PLPOMDP
 from .plpomdp_env import PLPOMDPEnv
@@ -42,14 +42,15 @@ def make_product_env(
     terminate_on_sink: bool = True,
     max_steps: int | None = None,
     padding: str = "same",
+    previous_action: bool = False,
     seed: int | None = None,
     device: torch.device | str = "cpu",
 ) -> RowResetEnv:
-    """``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory | LabelHistory))``.
+    """``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct, [PreviousAction], ObservationWindow, <history>))``.
 
-    The order matters and is fixed here: the product first (it writes ``q`` and the ε-step flag the
-    memories read). :class:`RowResetEnv` is a ``TransformedEnv`` whose auto-resets redraw only the rows
-    that end.
+    ``<history>`` is :class:`AutomatonHistory` or :class:`LabelHistory`. The order matters and is fixed here:
+    the product first (it writes ``q`` and the ε-step flag the memories read). :class:`RowResetEnv` is a
+    ``TransformedEnv`` whose auto-resets redraw only the rows that end.
 
     Args:
         model: the world: a :class:`~torchrl_ltl.envs.PLPOMDP` or a :class:`~torchrl_ltl.envs.GridWorld`.
@@ -64,6 +65,8 @@ def make_product_env(
         reward, reward_mode, epsilon, epsilon_prob, terminate_on_sink: see :class:`LDGBAProduct`.
         max_steps: episode length in world moves (ε-steps do not count); ``None`` for no time limit.
         padding: window padding at reset, see :class:`ObservationWindow`.
+        previous_action: window the observation with the last world move appended
+            (:class:`PreviousAction`, ``"observation_and_action"``) instead of the observation alone.
         seed: seed of the world's generator.
         device: where the tensors live.
 
@@ -101,7 +104,9 @@ def make_product_env(
         epsilon_prob=epsilon_prob,
         terminate_on_sink=terminate_on_sink,
     )
-    transforms = [product, ObservationWindow(obs_window, padding=padding)]
+    moves = [PreviousAction(model.num_actions)] if previous_action else []
+    window_of = moves[0].out_key if moves else "observation"
+    transforms = [product, *moves, ObservationWindow(obs_window, in_key=window_of, padding=padding)]
     if history == "q":
         # With several acceptance sets the frontier's progress is part of the automaton state the agent knows.
         visited_key = "visited" if product.tables.num_visited > 1 else None

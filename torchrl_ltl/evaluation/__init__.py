@@ -12,6 +12,7 @@ from .oracle import Oracle, OraclePolicy
 from .point_based import point_based_lower_bound
 from .pomdp_bounds import LookaheadValue, collect_beliefs, fast_informed_bound, qmdp_bound
 from .rollout import evaluate
+from .yardstick import belief_yardstick, yardstick_skip_reason
 
 __all__ = [
     "MAX_PRODUCT_STATES",
@@ -24,9 +25,11 @@ __all__ = [
     "Oracle",
     "OraclePolicy",
     "collect_beliefs",
+    "belief_yardstick",
     "evaluate",
     "evaluate_agents",
     "fast_informed_bound",
     "point_based_lower_bound",
     "qmdp_bound",
+    "yardstick_skip_reason",
 ]

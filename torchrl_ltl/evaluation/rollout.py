@@ -47,12 +47,12 @@ def _check_policy(policy: object, owner: str) -> None:
         )
 
 
-def _ratio_base(value: float, owner: str) -> float:
-    """The oracle's return a ratio divides by: a positive finite number."""
-    if not math.isfinite(value) or value <= 0:
+def _ratio_base(value: float, owner: str, name: str = "oracle") -> float:
+    """The return a ratio divides by (the oracle's expected return, a yardstick): a positive finite number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise ConfigError(
-            f"{owner}: the oracle's expected return is {value!r}; a ratio to it needs a positive finite return "
-            "(a task that never pays on this world has none). Pass oracle=None for no ratio."
+            f"{owner}: the {name}'s return is {value!r}; a ratio to it needs a positive finite return "
+            f"(a task that never pays on this world has none). Pass {name}=None for no ratio."
         )
     return float(value)
 
@@ -65,6 +65,7 @@ def evaluate(
     steps: int,
     seed: int = 0,
     oracle: Oracle | float | None = None,
+    yardstick: float | None = None,
     progress: bool = False,
 ) -> dict[str, float]:
     """Greedy rollouts of ``policy`` on a product env: ``episodes`` episodes of ``steps`` world moves.
@@ -82,7 +83,9 @@ def evaluate(
     ``accepting_mean`` (accepting transitions), ``trap_rate`` (share of episodes whose automaton entered
     the rejecting sink), plus ``episodes`` and ``steps``; and ``ratio_to_oracle`` = ``return_mean`` over
     the oracle's expected return when ``oracle`` is given (an :class:`Oracle`, whose
-    :meth:`~Oracle.expected` of ``steps`` is used, or that value as a float).
+    :meth:`~Oracle.expected` of ``steps`` is used, or that value as a float); and ``ratio_to_yardstick`` =
+    ``return_mean`` over ``yardstick`` when given (the return of a partially observing agent, e.g.
+    :func:`belief_yardstick`'s).
 
     Args:
         env: a product env (a ``TransformedEnv`` holding one :class:`~torchrl_ltl.transforms.LDGBAProduct`,
@@ -92,6 +95,7 @@ def evaluate(
         steps: world moves per episode.
         seed: seed of the env and of the forked global generator.
         oracle: an :class:`Oracle` or its expected return, for ``ratio_to_oracle``.
+        yardstick: a return to divide by for ``ratio_to_yardstick``.
         progress: show a tqdm bar over the steps of each batch.
 
     Raises:
@@ -121,6 +125,8 @@ def evaluate(
         raise ConfigError(f"evaluate: oracle must be an Oracle or its expected return, got {type(oracle).__name__}.")
     if oracle is not None:
         oracle = _ratio_base(oracle, "evaluate")
+    if yardstick is not None:
+        yardstick = _ratio_base(yardstick, "evaluate", "yardstick")
     num_envs = env.batch_size.numel()
     returns, accepting, trapped = [], [], []
     with torch.random.fork_rng(devices=[]), set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
@@ -142,6 +148,8 @@ def evaluate(
     }
     if oracle is not None:
         out["ratio_to_oracle"] = out["return_mean"] / oracle
+    if yardstick is not None:
+        out["ratio_to_yardstick"] = out["return_mean"] / yardstick
     return out
 
 

@@ -50,7 +50,7 @@ from .run import RunStart, exit_code, report, start_run
 from .seeding import seed_everything
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
-from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, warehouse_world
+from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, task_yardstick, warehouse_world
 
 register_configs()
 
@@ -112,6 +112,7 @@ __all__ = [
     "seed_everything",
     "start_run",
     "task_world",
+    "task_yardstick",
     "torch_threads",
     "wandb_credentials_available",
     "wandb_offline",

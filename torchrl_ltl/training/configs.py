@@ -156,6 +156,9 @@ class EnvConfig:
     history: Optional[HistoryKind] = HistoryKind.q
     history_size: int = knob(DEFAULT_HISTORY_SIZE, low=1)  # k (paper: 3 for Task 2, 5 for Task 1)
     obs_window: int = knob(DEFAULT_OBS_WINDOW, low=1)  # j + 1, observations in the window (paper 5)
+    # true: each window slot also holds the world move that led to it (one-hot; PreviousAction), so the agent can
+    # dead-reckon where observations alias; false: observations only (the paper)
+    previous_action: bool = False
     max_steps: Optional[int] = knob(None, low=1)  # world moves per episode; null: the paper's
     num_envs: int = knob(64, low=1)  # envs stepped together (paper 1): a batched call costs about one row's
 
@@ -361,8 +364,17 @@ class EvalConfig:
     final_policy: FinalPolicy = FinalPolicy.best
     stop_ratio: Optional[float] = knob(None, low=0, open_low=True)  # stop at the first evaluation scoring this
     oracle: bool = True  # value iteration for the ratio to the fully observable optimum
+    # ratio_to_yardstick: the return of the QMDP policy over the exact belief (what an agent seeing observations,
+    # its moves and q reaches) on the final evaluation's episodes; null: where the exact belief is tractable (small
+    # products, ε-jumps chosen by the agent) | true: always (an error where it is not) | false: never
+    yardstick: Optional[bool] = None
 
     def check(self, prefix: str) -> None:
+        if self.yardstick and not self.oracle:
+            raise ConfigError(
+                f"{prefix}.yardstick=true with {prefix}.oracle=false: the yardstick's QMDP policy acts on the "
+                f"oracle's Q-values; set {prefix}.oracle=true or {prefix}.yardstick=false."
+            )
         if self.final_episodes and self.final_seed == self.seed:
             raise ConfigError(
                 f"{prefix}.final_seed={self.final_seed} equals {prefix}.seed: the final evaluation would score the "
@@ -544,6 +556,11 @@ class WarehouseConfig(ExperimentConfig):
             raise ConfigError(
                 f"eval.steps={self.eval.steps}: the warehouse evaluates episodes of env.max_steps={self.env.max_steps} "
                 "moves (the joint oracle's length); set env.max_steps instead."
+            )
+        if self.eval.yardstick:
+            raise ConfigError(
+                "eval.yardstick=true: the warehouse has no belief yardstick (each agent's POMDP depends on its "
+                "partner's policy); its ratio is to the joint oracle. Drop eval.yardstick."
             )
         if self.outputs.path_steps is not None and self.outputs.path_steps > self.env.max_steps:
             raise ConfigError(

@@ -21,9 +21,12 @@ from ..envs import (
     paper_setting,
     warehouse_automaton,
 )
+from ..errors import ConfigError
+from ..evaluation import Oracle, belief_yardstick, yardstick_skip_reason
 from .configs import OFFICE, DQNConfig, EnvConfig, WarehouseConfig, WarehouseEnvConfig
+from .threads import torch_threads
 
-__all__ = ["make_task_env", "make_warehouse_stack", "run_length", "task_world", "warehouse_world"]
+__all__ = ["make_task_env", "make_warehouse_stack", "run_length", "task_world", "task_yardstick", "warehouse_world"]
 
 
 def task_world(cfg: EnvConfig, *, start: Any = None) -> tuple[PLPOMDP, PaperSetting, LDGBA]:
@@ -86,9 +89,50 @@ def make_task_env(
         epsilon=str(cfg.epsilon),
         epsilon_prob=cfg.epsilon_prob,
         max_steps=max_steps,
+        previous_action=cfg.previous_action,
         seed=seed,
         device=device,
     )
+
+
+def task_yardstick(cfg: DQNConfig, model: PLPOMDP, ldgba: LDGBA, *, steps: int, oracle: Oracle | None) -> dict:
+    """``eval.yardstick``: :func:`~torchrl_ltl.evaluation.belief_yardstick` on the final evaluation's episodes.
+
+    Returns its metrics, or ``{"skipped": why}`` where it is not run (``eval.yardstick=false``, no oracle, or a
+    product beyond the exact belief with ``eval.yardstick=null``).
+
+    Raises:
+        ConfigError: ``eval.yardstick=true`` on a run it cannot score (the message says why).
+
+    Examples:
+        >>> from torchrl_ltl.training import DQNConfig
+        >>> cfg = DQNConfig()
+        >>> cfg.eval.yardstick = False
+        >>> task_yardstick(cfg, *task_world(cfg.env)[::2], steps=600, oracle=None)
+        {'skipped': 'eval.yardstick=false'}
+    """
+    setting = cfg.eval.yardstick
+    if setting is False:
+        return {"skipped": "eval.yardstick=false"}
+    reason = yardstick_skip_reason(model, ldgba, epsilon=str(cfg.env.epsilon), reward_mode=str(cfg.env.reward_mode))
+    if reason is None and oracle is None:
+        reason = "eval.oracle=false (the yardstick's policy acts on the oracle's Q-values)"
+    if reason is not None:
+        if setting:
+            raise ConfigError(f"eval.yardstick=true: {reason}; set eval.yardstick=null or false.")
+        return {"skipped": reason}
+    with torch_threads(1):  # belief updates are small ops, as value iteration
+        return belief_yardstick(
+            model,
+            ldgba,
+            gamma=oracle.gamma,
+            steps=steps,
+            episodes=cfg.eval.final_episodes or cfg.eval.episodes,
+            seed=cfg.eval.final_seed,
+            reward=cfg.env.reward,
+            reward_mode=str(cfg.env.reward_mode),
+            oracle=oracle,
+        )
 
 
 def warehouse_world(cfg: WarehouseEnvConfig) -> tuple[Warehouse, LDGBA]:
