@@ -41,6 +41,7 @@ from torchrl_ltl.training import (
     EnvFactory,
     Trainer,
     load_config,
+    make_automaton_shaping,
     make_collector,
     make_replay_buffer,
     make_schedule,
@@ -105,8 +106,13 @@ def train(cfg: DictConfig) -> dict:
     # (loss, delayed target network, target updates, Adam) and the collector.
     obs_keys = [*actor.in_keys, "action_mask"]
     keys = [*obs_keys, "action", *[("next", k) for k in [*obs_keys, "reward", "done", "terminated", "truncated"]]]
+    # loss.shaping: the learner's targets also pay for progress through the automaton (the env's reward stays).
+    shaping = None
+    if config.loss.shaping:
+        shaping = make_automaton_shaping(model, ldgba, scale=config.loss.shaping, gamma=config.loss.gamma,
+                                         reward_mode=str(config.env.reward_mode))  # fmt: skip
     buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma,
-                                       device=config.device)  # fmt: skip
+                                       device=config.device, shaping=shaping)  # fmt: skip
     learner = DQNLearner(actor, config.loss, config.optim)
     collector = make_collector(train_envs, TensorDictSequential(actor, egreedy), config.collector, device=config.device,
                                env=train_env)  # fmt: skip

@@ -280,6 +280,18 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"loss\.gamma=null",
     ),
     (
+        "warehouse config loss.shaping=5",
+        lambda: load_config({"loss": {"shaping": 5.0}}, WarehouseConfig),
+        ConfigError,
+        r"loss\.shaping=5\.0: the warehouse recipe does not shape",
+    ),
+    (
+        "config loss.shaping=-1",
+        lambda: load_config({"loss": {"shaping": -1.0}}, DQNConfig),
+        ConfigError,
+        r"loss\.shaping",
+    ),
+    (
         "warehouse config eval.yardstick=true",
         lambda: load_config({"eval": {"yardstick": True}}, WarehouseConfig),
         ConfigError,

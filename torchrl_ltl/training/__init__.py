@@ -48,6 +48,7 @@ from .loggers import LOGGER_BACKENDS, WANDB_MODES, RunLogger, wandb_credentials_
 from .loop import Trainer, TrainResult, describe, flat_scalars
 from .run import RunStart, exit_code, report, start_run
 from .seeding import seed_everything
+from .shaping import AutomatonShaping, automaton_potential, make_automaton_shaping
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
 from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, task_yardstick, warehouse_world
@@ -55,6 +56,9 @@ from .worlds import make_task_env, make_warehouse_stack, run_length, task_world,
 register_configs()
 
 __all__ = [
+    "AutomatonShaping",
+    "automaton_potential",
+    "make_automaton_shaping",
     "BEST_POLICY",
     "BulletOfficeConfig",
     "COLLECTOR_KINDS",

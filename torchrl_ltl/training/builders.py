@@ -12,6 +12,7 @@ from torchrl.envs import MultiStepTransform
 
 from .configs import ExplorationConfig, ReplayConfig
 from .exploration import EpsilonSchedule
+from .shaping import AutomatonShaping
 
 __all__ = ["annealing_frames", "make_replay_buffer", "make_schedule", "warn_if_short"]
 
@@ -63,11 +64,13 @@ def make_replay_buffer(
     n_steps: int = 1,
     gamma: float,
     device: torch.device | str = "cpu",
+    shaping: AutomatonShaping | None = None,
 ) -> tuple[TensorDictReplayBuffer, Callable[[TensorDictBase], TensorDictBase]]:
     """The replay buffer of ``keys`` and the function that turns a collector batch into what it stores.
 
     One-step transitions are stored flat; n-step returns (TorchRL's :class:`~torchrl.envs.MultiStepTransform`
-    on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``.
+    on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``. With
+    ``shaping`` the automaton state is stored too and the samples are shaped (after the n-step sums).
 
     Examples:
         >>> from tensordict import TensorDict
@@ -85,6 +88,10 @@ def make_replay_buffer(
         transform=MultiStepTransform(n_steps, gamma) if multi_step else None,
     )
     keys = list(keys)
+    if shaping is not None:
+        automaton = [shaping.q_key] + ([shaping.visited_key] if shaping.num_visited > 1 else [])
+        keys += [k for key in automaton for k in (key, ("next", key)) if k not in keys]
+        buffer.append_transform(shaping)
 
     def store(batch: TensorDictBase) -> TensorDictBase:
         selected = batch.select(*keys)

@@ -335,6 +335,11 @@ class LossConfig:
     target_update: TargetUpdate = TargetUpdate.hard  # hard: copy every hard_update_interval | soft: Polyak
     hard_update_interval: int = knob(250, low=1)  # updates between target copies
     tau: float = knob(0.005, low=0, high=1, open_low=True)  # soft only: target <- (1 - tau) target + tau online
+    # potential-based shaping (AutomatonShaping): the learner's targets get γΦ(z') - Φ(z), Φ = shaping × (how few
+    # automaton steps are left to the next reward), so each step of progress through the task pays about this much
+    # and entering the rejecting sink costs Φ; the optimal policies stay the task's, and the env, the evaluations and
+    # every reported return keep the task's reward. 0: none (the paper)
+    shaping: float = knob(0.0, low=0)
 
 
 @dataclass
@@ -556,6 +561,11 @@ class WarehouseConfig(ExperimentConfig):
             raise ConfigError(
                 f"eval.steps={self.eval.steps}: the warehouse evaluates episodes of env.max_steps={self.env.max_steps} "
                 "moves (the joint oracle's length); set env.max_steps instead."
+            )
+        if self.loss.shaping:
+            raise ConfigError(
+                f"loss.shaping={self.loss.shaping}: the warehouse recipe does not shape its agents' rewards; set "
+                "loss.shaping=0."
             )
         if self.eval.yardstick:
             raise ConfigError(
