@@ -168,8 +168,12 @@ def make_env(model, batch: int, product: bool) -> EnvBase:
 def env_calls(
     model, batch: int, generator: torch.Generator, product: bool, random_actions: bool
 ) -> tuple[Callable[[], None], ...]:
-    """``env.step`` on one tensordict and ``env.step_and_maybe_reset`` carried on, both with the workload's actions."""
-    env = make_env(model, batch, product)
+    """``env.step`` on one tensordict and ``env.step_and_maybe_reset`` carried on, both with the workload's actions.
+
+    Each on its own env: ``env.step`` never resets, so on a shared env it would push every row's clock past
+    ``max_steps`` and the other call would then reset the whole batch at once.
+    """
+    env, carried = make_env(model, batch, product), make_env(model, batch, product)
     actions = _actions(env.action_spec.space.n, batch, generator, random_actions)
     td = env.reset()
 
@@ -177,12 +181,12 @@ def env_calls(
         td["action"] = actions()
         env.step(td)
 
-    carry = env.reset()
+    carry = carried.reset()
 
     def step_and_reset() -> None:
         nonlocal carry
         carry["action"] = actions()
-        _, carry = env.step_and_maybe_reset(carry)
+        _, carry = carried.step_and_maybe_reset(carry)
 
     return step, step_and_reset
 

@@ -12,7 +12,15 @@ from torchrl.collectors import Collector
 from torchrl.envs import Compose, EnvBase, ParallelEnv, SerialEnv, TransformedEnv
 
 from torchrl_ltl.automata import authors_automaton, product_tables
-from torchrl_ltl.envs import PLPOMDPEnv, RowResetEnv, make_product_env, paper_gridworld, resets_rows
+from torchrl_ltl.envs import (
+    PLPOMDPEnv,
+    RowResetEnv,
+    WarehouseEnv,
+    make_product_env,
+    make_warehouse_env,
+    paper_gridworld,
+    resets_rows,
+)
 from torchrl_ltl.transforms import PAD_ID, AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow
 
 WINDOW, HISTORY, MAX_STEPS = 4, 3, 7
@@ -232,4 +240,89 @@ def test_row_resets_need_row_local_transforms():
     env.append_transform(Opaque(2, out_key="short_window"))
     reference.append_transform(ObservationWindow(2, out_key="short_window"))
     for a, b in zip(*(_run(e, actions)[1] for e in (env, reference)), strict=True):
+        _assert_same(a, b)
+
+
+def _warehouse_pair(seed: int) -> tuple[RowResetEnv, TransformedEnv]:
+    fast = make_warehouse_env(16, max_steps=MAX_STEPS, seed=seed)
+    slow = TransformedEnv(WarehouseEnv(16, max_steps=MAX_STEPS, seed=seed), fast.transform.clone())
+    return fast, slow
+
+
+def _agent_actions(steps: int, seed: int) -> list[torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return [torch.randint(5, (16, 2), generator=g) for _ in range(steps)]
+
+
+def _desynced_reset(env: EnvBase) -> TensorDictBase:
+    """A reset, then a partial reset of every third row after 3 steps: the rows' clocks differ, so the time
+    limit ends some rows and not others (the warehouse task has no sink)."""
+    td = env.reset()
+    for action in _agent_actions(3, seed=11):
+        td["agents", "action"] = action
+        td = env._step_mdp(env.step(td))
+    return env.reset(td.set("_reset", (torch.arange(16) % 3 == 0).unsqueeze(-1)))
+
+
+def test_warehouse_reset_rows_are_torchrls_reset():
+    """The warehouse stack's row resets: the same draws and data as TorchRL's full-batch reset and merge."""
+    fast, slow = _warehouse_pair(seed=5)
+    assert isinstance(fast, RowResetEnv) and resets_rows(fast.transform)
+    runs = []
+    for env in (fast, slow):
+        transitions, roots, resets = [], [], 0
+        td = _desynced_reset(env)
+        for action in _agent_actions(30, seed=7):
+            td["agents", "action"] = action
+            out, td = env.step_and_maybe_reset(td)
+            resets += int(out["next", "done"].sum())
+            transitions.append(out.clone())
+            roots.append(td.clone())
+        runs.append((transitions, roots, resets))
+    assert runs[0][2] == runs[1][2] and runs[0][2] >= 16 * 3  # every row ends at least thrice (max_steps=7)
+    for a, b in zip(runs[0][0] + runs[0][1], runs[1][0] + runs[1][1], strict=True):
+        _assert_same(a, b)
+
+
+def test_warehouse_reset_rows_change_only_the_ending_rows():
+    fast, _ = _warehouse_pair(seed=6)
+    td = _desynced_reset(fast)
+    starts = torch.tensor(fast.base_env.world.starts)
+    checked = partial = 0
+    for action in _agent_actions(20, seed=8):
+        td["agents", "action"] = action
+        out = fast.step(td)
+        final = out.clone()
+        root = fast._step_mdp(out)
+        before = root.clone()
+        done = root["done"].squeeze(-1)
+        td = fast.maybe_reset(root)
+        for key in before.keys(True, True):
+            assert torch.equal(td[key][~done], before[key][~done]), key
+        _assert_same(out, final)
+        if done.any():
+            partial += bool((~done).any())
+            assert torch.equal(td["agents", "state"][done], starts.expand(int(done.sum()), 2))
+            window = td["agents", "observation_window"][done]
+            assert torch.equal(window, td["agents", "observation"][done].unsqueeze(2).expand_as(window))
+            assert not td["done"][done].any() and td["agents", "q_history"][done][..., :-1].eq(PAD_ID).all()
+            checked += int(done.sum())
+    assert checked >= 16 * 2 and partial >= 2
+
+
+def test_warehouse_bare_env_resets_rows_as_torchrl():
+    fast, slow = WarehouseEnv(16, max_steps=MAX_STEPS, seed=9), WarehouseEnv(16, max_steps=MAX_STEPS, seed=9)
+    outs = []
+    for env, maybe_reset in ((fast, None), (slow, EnvBase.maybe_reset)):
+        td, seen = _desynced_reset(env), []
+        for action in _agent_actions(20, seed=10):
+            td["agents", "action"] = action
+            if maybe_reset is None:
+                out, td = env.step_and_maybe_reset(td)
+            else:
+                out = env.step(td)
+                td = maybe_reset(env, env._step_mdp(out))
+            seen += [out.clone(), td.clone()]
+        outs.append(seen)
+    for a, b in zip(*outs, strict=True):
         _assert_same(a, b)

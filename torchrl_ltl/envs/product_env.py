@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 import torch
-from torchrl.envs import Compose, TransformedEnv
+from torchrl.envs import Compose
 
 from ..automata import LDGBA, LabelProjection
 from ..defaults import DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
@@ -137,14 +137,15 @@ def make_warehouse_env(
     world: Warehouse | None = None,
     seed: int | None = None,
     device: torch.device | str = "cpu",
-) -> TransformedEnv:
+) -> RowResetEnv:
     """The paper's two-agent warehouse, ready for decentralised DQN with q-state messages.
 
-    ``TransformedEnv(WarehouseEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory,
+    ``RowResetEnv(WarehouseEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory,
     PartnerMessage))``, every transform on the per-agent keys under ``"agents"`` (agent dim after the
-    batch dim). One :class:`LDGBAProduct` runs both agents' automata along the agent dim (the same task
-    for both; each reads only its own labels), adds each agent's task reward to its own
-    ``("agents", "reward")`` and ends the shared episode when either automaton enters its rejecting sink.
+    batch dim); auto-resets redraw only the rows that end, as in :func:`make_product_env`. One
+    :class:`LDGBAProduct` runs both agents' automata along the agent dim (the same task for both; each
+    reads only its own labels), adds each agent's task reward to its own ``("agents", "reward")`` and ends
+    the shared episode when either automaton enters its rejecting sink.
     Each agent keeps its own observation window and q history; :class:`PartnerMessage` hands each agent
     the other's q history. Keys (``N`` = ``num_envs``, 2 agents, ``A + E`` actions per agent):
 
@@ -227,7 +228,7 @@ def make_warehouse_env(
         ),
         PartnerMessage((AGENTS, "q_history"), (AGENTS, "partner_q_history")),
     )
-    return TransformedEnv(base, transforms)
+    return RowResetEnv(base, transforms)
 
 
 # LDGBAProduct's keys (``<name>_key``), each under the agent group with its default name.

@@ -12,6 +12,7 @@ from ..errors import ConfigError, ShapeError
 from ._row_state import RowStateMixin
 from ._sampling import CategoricalTable
 from ._warehouse_rules import BOX_STATUSES, box_step, resolve_moves
+from .row_reset import reset_done_rows
 from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse
 
 __all__ = ["WarehouseEnv"]
@@ -60,7 +61,9 @@ class WarehouseEnv(RowStateMixin, EnvBase):
     * outputs at the root (shared): ``"done"``, ``"terminated"`` (always False), ``"truncated"`` bool
       ``[N, 1]`` (after ``max_steps`` steps).
 
-    Partial resets (``"_reset"`` ``[N, 1]``) redraw only those rows.
+    Partial resets (``"_reset"`` ``[N, 1]``) redraw only those rows, and the auto-resets of
+    ``step_and_maybe_reset`` (collectors) write the fresh rows into the tensordict by index, leaving the other
+    rows as they are (see :class:`~torchrl_ltl.envs.RowResetEnv`); both take the same draws.
 
     Args:
         num_envs: batch size ``N``.
@@ -270,12 +273,9 @@ class WarehouseEnv(RowStateMixin, EnvBase):
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         if kwargs:
             raise ConfigError(f"reset() got options {sorted(kwargs)} this env does not take; pass none.")
-        num_envs, num_agents = self.num_envs, self.num_agents
+        num_envs = self.num_envs
         rows = self._rows
-        cells = self._starts.expand(num_envs, num_agents)
-        uniform = torch.rand(num_envs * num_agents, generator=self._rng, device=self.device)
-        observation = self._reset_observations.sample(cells.reshape(-1), uniform).view(num_envs, num_agents)
-        label, box = box_step(torch.zeros_like(cells), self._cell_labels[cells])
+        cells, observation, label, box = self._fresh(self._draw_reset(), num_envs)
         steps = torch.zeros_like(rows.steps)
         reset = None if tensordict is None else tensordict.get("_reset", None)
         if reset is not None:
@@ -288,6 +288,57 @@ class WarehouseEnv(RowStateMixin, EnvBase):
             steps = torch.where(reset, steps, rows.steps)
         rows.cells, rows.observation, rows.label, rows.box, rows.steps = cells.clone(), observation, label, box, steps
         return self._output(None)
+
+    def _draw_reset(self) -> torch.Tensor:
+        """The uniforms of a reset, ``[N, 2]``: one per agent of every row, also on a partial reset, so that a
+        partial reset and the row resets of :meth:`_reset_rows` take the same draws."""
+        uniform = torch.rand(self.num_envs * self.num_agents, generator=self._rng, device=self.device)
+        return uniform.view(self.num_envs, self.num_agents)
+
+    def _fresh(self, uniform: torch.Tensor, count: int) -> tuple[torch.Tensor, ...]:
+        """``(cells, observation, label, box)`` ``[count, 2]`` of ``count`` rows starting afresh."""
+        cells = self._starts.expand(count, self.num_agents)
+        observation = self._reset_observations.sample(cells.reshape(-1), uniform.reshape(-1)).view_as(cells)
+        label, box = box_step(torch.zeros_like(cells), self._cell_labels[cells])
+        return cells, observation, label, box
+
+    def _reset_rows(self, index: torch.Tensor) -> TensorDict:
+        """Resets the rows ``index`` (long ``[k]``, ascending) and returns their reset outputs, batch ``[k]``.
+
+        The draws and values are those of ``reset()`` with ``"_reset"`` True on these rows; see
+        :class:`~torchrl_ltl.envs.RowResetEnv`.
+        """
+        cells, observation, label, box = self._fresh(self._draw_reset().index_select(0, index), index.numel())
+        rows = self._rows
+        # Out of place: these tensors are also entries of the tensordicts the env returned.
+        rows.cells = rows.cells.index_copy(0, index, cells)
+        rows.observation = rows.observation.index_copy(0, index, observation)
+        rows.label = rows.label.index_copy(0, index, label)
+        rows.box = rows.box.index_copy(0, index, box)
+        rows.steps = rows.steps.index_fill(0, index, 0)
+        shape, device = index.shape, self.device
+        group = torch.Size([*shape, self.num_agents])
+        agents = {
+            "observation": self._features.index_select(0, observation.reshape(-1)).view(*group, -1),
+            "observation_index": observation,
+            "label": label,
+            "state": cells.clone(),
+            "box": box,
+            "hold": torch.zeros(group, dtype=torch.bool, device=device),
+        }
+        done = torch.zeros((*shape, 1), dtype=torch.bool, device=device)
+        source = {
+            AGENTS: TensorDict._new_unsafe(agents, batch_size=group, device=device, nested=False),
+            "done": done,
+            "terminated": done.clone(),
+            "truncated": done.clone(),  # max_steps >= 1: a fresh row is never out of time
+        }
+        return TensorDict._new_unsafe(source, batch_size=shape, device=device, nested=False)
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Resets the rows of ``tensordict`` whose ``"done"`` is True, those rows only (see :class:`RowResetEnv`)."""
+        out = reset_done_rows(self, tensordict, self._reset_rows)
+        return super().maybe_reset(tensordict) if out is None else out
 
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "WarehouseEnv")
