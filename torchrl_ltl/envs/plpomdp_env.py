@@ -244,12 +244,20 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
             rows.steps = rows.steps.index_fill(0, index, 0)
         return state, observation, label
 
-    def _reset_rows(self, index: torch.Tensor) -> TensorDict:
+    def _reset_rows(self, index: torch.Tensor, merged: dict | None = None) -> TensorDict:
         """Resets the rows ``index`` (long ``[k]``, ascending) and returns their reset outputs, batch ``[k]``.
 
         The draws are those of ``reset()`` with ``"_reset"`` True on these rows; see :class:`RowResetEnv`.
+        ``merged`` receives the whole-batch ``state``, ``observation_index`` and ``label`` the env now holds
+        (see :func:`~torchrl_ltl.envs.reset_done_rows`).
         """
+        rows = self._rows
+        before = {"state": rows.state, "observation_index": rows.observation, "label": rows.label}
         state, observation, label = self._redraw(index)
+        if merged is not None:
+            after = {"state": rows.state, "observation_index": rows.observation, "label": rows.label}
+            fresh = {"state": state, "observation_index": observation, "label": label}
+            merged.update({key: (before[key], fresh[key], after[key]) for key in before})
         shape, device = index.shape, self.device
         done = torch.zeros((*shape, 1), dtype=torch.bool, device=device)
         source = {

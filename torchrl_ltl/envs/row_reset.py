@@ -31,16 +31,22 @@ def resets_rows(transform: Transform) -> bool:
 
 
 def reset_done_rows(
-    env: EnvBase, tensordict: TensorDictBase, reset_rows: Callable[[torch.Tensor], TensorDictBase]
+    env: EnvBase, tensordict: TensorDictBase, reset_rows: Callable[[torch.Tensor, dict], TensorDictBase]
 ) -> TensorDictBase | None:
     """``env.maybe_reset(tensordict)`` for the rows whose root ``"done"`` is True, or None where it does not apply.
 
-    ``reset_rows(index)`` resets the rows ``index`` (long ``[k]``) and returns their reset outputs (a
+    ``reset_rows(index, merged)`` resets the rows ``index`` (long ``[k]``) and returns their reset outputs (a
     tensordict of batch ``[k]`` holding the env's observation and done keys). They replace those rows of
     ``tensordict``; the entries it has and the reset does not write (the action) become zeros there when
     some rows go on, and stay when every row resets, as in TorchRL's merge. Each changed entry is a new
     tensor: after ``step_mdp`` the root entries are also the ``("next", ...)`` entries of the transition
     just returned, which must keep the final step.
+
+    ``reset_rows`` may also fill ``merged`` with entries it has already written back for the whole batch, as
+    an env does for the per-row state it keeps (``merged[key] = (before, fresh, after)``: ``after`` is
+    ``before`` with the rows ``index`` replaced by ``fresh``, the tensor the reset outputs hold under
+    ``key``). Where ``tensordict`` holds ``before`` itself and the reset outputs still hold ``fresh`` (no
+    transform replaced either), ``after`` is taken as it is instead of being computed again.
 
     Returns None (the caller falls back to TorchRL's reset) when the env's done is not the plain root
     ``done``/``terminated``/``truncated``, the tensordict has a ``"_reset"`` entry or another batch size,
@@ -53,24 +59,29 @@ def reset_done_rows(
         return None
     if not done.any():
         return tensordict
-    leaves = list(tensordict.keys(True, True))
-    if not _reset_keys(env).issubset(leaves):
+    entries = list(tensordict.items(True, True))
+    if not _reset_keys(env).issubset(key for key, _ in entries):
         return None
     index = done.reshape(-1).nonzero().squeeze(-1)
-    fresh = reset_rows(index)
+    merged: dict = {}
+    fresh = reset_rows(index, merged)
     every_row = index.numel() == done.numel()
-    for key in leaves:
-        old = tensordict.get(key)
+    for key, old in entries:
         if not isinstance(old, torch.Tensor):
             continue
         value = fresh.get(key, None)
         if value is None:
             if not every_row:
                 tensordict.set(key, old.index_fill(0, index, 0))
-        else:
-            if value.dtype != old.dtype:
-                value = value.to(old.dtype)
-            tensordict.set(key, old.index_copy(0, index, value))
+            continue
+        known = merged.get(key)
+        if known is not None and known[0] is old and known[1] is value:
+            tensordict.set(key, known[2])
+            continue
+        if value.dtype != old.dtype:
+            value = value.to(old.dtype)
+        # Every row reset: the fresh rows are the whole batch, in row order.
+        tensordict.set(key, value.clone() if every_row else old.index_copy(0, index, value))
     return tensordict
 
 
@@ -119,6 +130,6 @@ class RowResetEnv(TransformedEnv):
                 return out
         return super().maybe_reset(tensordict)
 
-    def _reset_rows(self, index: torch.Tensor) -> TensorDictBase:
-        fresh = self.base_env._reset_rows(index)
+    def _reset_rows(self, index: torch.Tensor, merged: dict) -> TensorDictBase:
+        fresh = self.base_env._reset_rows(index, merged)
         return self.transform._reset(fresh.empty(), fresh)

@@ -302,27 +302,34 @@ class WarehouseEnv(RowStateMixin, EnvBase):
         label, box = box_step(torch.zeros_like(cells), self._cell_labels[cells])
         return cells, observation, label, box
 
-    def _reset_rows(self, index: torch.Tensor) -> TensorDict:
+    def _reset_rows(self, index: torch.Tensor, merged: dict | None = None) -> TensorDict:
         """Resets the rows ``index`` (long ``[k]``, ascending) and returns their reset outputs, batch ``[k]``.
 
         The draws and values are those of ``reset()`` with ``"_reset"`` True on these rows; see
-        :class:`~torchrl_ltl.envs.RowResetEnv`.
+        :class:`~torchrl_ltl.envs.RowResetEnv`. ``merged`` receives the whole-batch per-agent entries the
+        env now holds (see :func:`~torchrl_ltl.envs.reset_done_rows`).
         """
         cells, observation, label, box = self._fresh(self._draw_reset().index_select(0, index), index.numel())
+        cells = cells.clone()
         rows = self._rows
+        before = (rows.cells, rows.observation, rows.label, rows.box)
         # Out of place: these tensors are also entries of the tensordicts the env returned.
         rows.cells = rows.cells.index_copy(0, index, cells)
         rows.observation = rows.observation.index_copy(0, index, observation)
         rows.label = rows.label.index_copy(0, index, label)
         rows.box = rows.box.index_copy(0, index, box)
         rows.steps = rows.steps.index_fill(0, index, 0)
+        if merged is not None:
+            after = (rows.cells, rows.observation, rows.label, rows.box)
+            for name, old, fresh, new in zip(_KEPT, before, (cells, observation, label, box), after, strict=True):
+                merged[(AGENTS, name)] = (old, fresh, new)
         shape, device = index.shape, self.device
         group = torch.Size([*shape, self.num_agents])
         agents = {
             "observation": self._features.index_select(0, observation.reshape(-1)).view(*group, -1),
             "observation_index": observation,
             "label": label,
-            "state": cells.clone(),
+            "state": cells,
             "box": box,
             "hold": torch.zeros(group, dtype=torch.bool, device=device),
         }
@@ -348,3 +355,5 @@ class WarehouseEnv(RowStateMixin, EnvBase):
 
 
 _DONE_KEYS = ("done", "terminated", "truncated")
+#: The per-agent outputs that are the env's own row state (cells, observation ids, labels, boxes).
+_KEPT = ("state", "observation_index", "label", "box")
