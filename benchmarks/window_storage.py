@@ -1,0 +1,95 @@
+"""What the float observation window costs the env: the full stack with it, and with a window of observation ids.
+
+Usage:
+    python benchmarks/window_storage.py [--world task_dynamic] [--batch 4096] [--rounds 80]
+
+``make_product_env``'s window holds the features, float ``[N, 5, F]`` (1.6 MB at batch 4096 on the Task 2
+map): each step writes a new one, and when rows end the reset writes another (the transition just returned
+keeps its final window). A window of observation ids, long ``[N, 5]``, is the same information in a tenth of
+the bytes for any feature table; a Q-network would look the features up (one gather of ``[N, 5, F]`` per
+forward pass, which the policy then pays instead of the env). Both stacks here are
+``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct(Task 2), ObservationWindow(5), AutomatonHistory(3)))``, the
+second with ``ObservationWindow(5, in_key="observation_index")``; they and env_throughput.py's plain loop
+take turns every ``--calls`` steps (see env_throughput_ab.py), figures are medians over the rounds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+
+import torch
+from env_throughput import HISTORY, MAX_STEPS, WINDOW, WORKLOADS, _actions, _load, plain_product_loop
+from env_throughput_ab import compare
+from torchrl.envs import Compose
+
+from torchrl_ltl.automata import authors_automaton
+from torchrl_ltl.envs import PLPOMDPEnv, RowResetEnv, paper_gridworld
+from torchrl_ltl.transforms import AutomatonHistory, LDGBAProduct, ObservationWindow
+
+
+def stack(model, batch: int, window_of: str) -> RowResetEnv:
+    out_key = "observation_window" if window_of == "observation" else f"{window_of}_window"
+    return RowResetEnv(
+        PLPOMDPEnv(model, num_envs=batch, max_steps=MAX_STEPS, seed=0),
+        Compose(
+            LDGBAProduct(authors_automaton("task2")),
+            ObservationWindow(WINDOW, in_key=window_of, out_key=out_key),
+            AutomatonHistory(HISTORY),
+        ),
+    )
+
+
+def stepper(env: RowResetEnv, random_actions: bool):
+    actions = _actions(env.action_spec.space.n, env.batch_size[0], torch.Generator().manual_seed(1), random_actions)
+    carry = env.reset()
+
+    def step() -> None:
+        nonlocal carry
+        carry["action"] = actions()
+        _, carry = env.step_and_maybe_reset(carry)
+
+    return step
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", default="task_dynamic", help="paper_gridworld name")
+    parser.add_argument("--batch", type=int, default=4096)
+    parser.add_argument("--rounds", type=int, default=80)
+    parser.add_argument("--calls", type=int, default=12, help="steps of each per round")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    model = paper_gridworld(args.world)
+    load_before = os.getloadavg()
+    rows = []
+    for random_actions in (False, True):
+        fns = {
+            "plain": plain_product_loop(model, args.batch, torch.Generator().manual_seed(0), random_actions),
+            "features": stepper(stack(model, args.batch, "observation"), random_actions),
+            "ids": stepper(stack(model, args.batch, "observation_index"), random_actions),
+        }
+        times = compare(fns, args.rounds, args.calls)
+        rate = {name: args.batch * args.calls / statistics.median(t) for name, t in times.items()}
+        ratio = {
+            name: statistics.median(p / t for p, t in zip(times["plain"], times[name], strict=True))
+            for name in ("features", "ids")
+        }
+        gain = statistics.median(f / i for f, i in zip(times["features"], times["ids"], strict=True))
+        rows.append((WORKLOADS[random_actions], rate, ratio, gain))
+    print(f"\npaper_gridworld({args.world!r}), batch {args.batch}, {args.rounds} rounds of {args.calls} steps each")
+    print(f"torch threads = {args.threads}; load average {_load(load_before)} before, {_load(os.getloadavg())} after\n")
+    print("| actions | plain loop (steps/s) | feature window (steps/s) | id window (steps/s) | features / plain "
+          "| ids / plain | ids / features |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for workload, rate, ratio, gain in rows:
+        print(
+            f"| {workload} | {rate['plain']:,.0f} | {rate['features']:,.0f} | {rate['ids']:,.0f} "
+            f"| {ratio['features']:.2f} | {ratio['ids']:.2f} | {gain:.3f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
