@@ -20,6 +20,7 @@ __all__ = [
     "DEFAULT_OBS_WINDOW",
     "DEFAULT_REWARD",
     "DEFAULT_REWARD_MODE",
+    "DEFAULT_WINDOW_OF",
 ]
 
 #: Reward of a rewarded automaton transition.
@@ -32,3 +33,6 @@ DEFAULT_GAMMA = 0.99
 DEFAULT_OBS_WINDOW = 5
 #: ``k``: entries of the automaton-state or label history.
 DEFAULT_HISTORY_SIZE = 3
+#: What the observation window holds: ``"observation"`` (the features, float ``[N, j + 1, F]``) or
+#: ``"observation_index"`` (the observation ids, long ``[N, j + 1]``; see ``make_product_env``).
+DEFAULT_WINDOW_OF = "observation"

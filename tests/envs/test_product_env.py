@@ -82,6 +82,8 @@ def test_gridworld_or_its_model():
         ({"obs_window": 0}, ConfigError, "ObservationWindow: size must be an integer >= 1"),
         ({"history_size": 0}, ConfigError, "AutomatonHistory: size must be an integer >= 1"),
         ({"reward_mode": "dense"}, ConfigError, "reward_mode='dense'"),
+        ({"window_of": "features"}, ConfigError, "window_of='features' is not one of"),
+        ({"window_of": "observation_index", "padding": "constant"}, ConfigError, "pads with the first observation"),
     ],
 )
 def test_bad_input(kwargs, error, match):
@@ -138,3 +140,86 @@ def test_collector_and_replay_buffer_windows_chain(masked_random_policy):
     for key in STATE_KEYS:
         same = (sample["next", key] == following[key]).reshape(len(index), -1).all(-1)
         assert same[has_next].all(), key
+
+
+@pytest.mark.parametrize("task", ["task1", "task2"])
+def test_window_of_observation_ids_holds_the_ids_of_the_feature_window(task):
+    """Same seed, same actions (ε-jumps and resets included): the id window's features are the float window, and
+    every other entry is the same, at the root and in ("next", ...), step after step."""
+    from torchrl_ltl.automata import authors_automaton
+
+    world = paper_gridworld("task")
+    make = lambda window_of: make_product_env(  # noqa: E731
+        world, authors_automaton(task), num_envs=16, max_steps=7, obs_window=4, window_of=window_of, seed=3
+    )
+    floats, ids = make("observation"), make("observation_index")
+    assert ids.full_observation_spec["observation_index_window"].shape == (16, 4)
+    assert "observation_window" not in ids.full_observation_spec.keys()
+    n = int(floats.full_action_spec["action"].space.n)
+    g = torch.Generator().manual_seed(0)
+    a, b = floats.reset(), ids.reset()
+    ended = 0
+    for _ in range(30):
+        a["action"] = b["action"] = torch.randint(n, (16,), generator=g)
+        out_a, a = floats.step_and_maybe_reset(a)
+        out_b, b = ids.step_and_maybe_reset(b)
+        ended += int(out_a["next", "done"].sum())
+        for x, y in ((out_a, out_b), (out_a["next"], out_b["next"]), (a, b)):
+            assert torch.equal(world.features[y["observation_index_window"]], x["observation_window"])
+            x, y = x.exclude("observation_window", "next"), y.exclude("observation_index_window", "next")
+            assert set(x.keys(True, True)) == set(y.keys(True, True))
+            for key in x.keys(True, True):
+                assert torch.equal(x[key], y[key]), key
+    assert ended > 16
+
+
+def test_actor_on_a_window_of_observation_ids_sees_the_features():
+    from torchrl_ltl.modules import FeatureLookup
+
+    world = paper_gridworld("task")
+    floats = make_product_env(world, task1(), num_envs=8, seed=1)
+    ids = make_product_env(world, task1(), num_envs=8, window_of="observation_index", seed=1)
+    id_actor = make_q_actor("dual_lstm", ids, observation_features=world.features)
+    float_actor = make_q_actor("dual_lstm", floats)
+    lookup = next(m for m in id_actor.modules() if isinstance(m, FeatureLookup))
+    assert lookup.features.shape == world.features.shape and "features" not in str(id_actor.state_dict().keys())
+    float_actor.load_state_dict({k.replace(".module.net.", ".module."): v for k, v in id_actor.state_dict().items()})
+    a, b = floats.reset(), ids.reset()
+    assert torch.equal(float_actor(a)["action_value"], id_actor(b)["action_value"])
+    with pytest.raises(ConfigError, match="pass observation_features=model.features"):
+        make_q_actor("dual_lstm", ids, observation_key="observation_index_window")
+    with pytest.raises(ConfigError, match="must be a window of observation ids"):
+        make_q_actor("dual_lstm", floats, observation_key="observation_window", observation_features=world.features)
+    with pytest.raises(ConfigError, match="observation_features has 3 rows"):
+        make_q_actor("dual_lstm", ids, observation_features=torch.eye(3))
+
+
+def test_dqn_learns_from_replayed_windows_of_observation_ids():
+    """Collector, replay buffer and DQNLoss on the id window: the buffer stores long [W] windows, the loss looks the
+    features up for both the root and the next window, and the update changes the weights."""
+    from tensordict.nn import TensorDictSequential
+    from torchrl.objectives import DQNLoss
+    from torchrl.objectives.utils import ValueEstimators
+
+    from torchrl_ltl.modules import make_egreedy_module
+
+    world = paper_gridworld("task")
+    env = make_product_env(world, task1(), num_envs=4, max_steps=7, window_of="observation_index", seed=2)
+    actor = make_q_actor("dual_lstm", env, observation_features=world.features)
+    policy = TensorDictSequential(actor, make_egreedy_module(actor, eps_init=1.0, eps_end=1.0))
+    collector = Collector(env, policy, frames_per_batch=64, total_frames=64, auto_register_policy_transforms=False)
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(64))
+    for batch in collector:
+        rb.extend(batch.reshape(-1))
+    collector.shutdown()
+    sample = rb.sample(32)
+    window = sample["next", "observation_index_window"]
+    assert window.dtype == torch.long and window.shape == (32, 5)
+    loss = DQNLoss(actor, action_space="categorical", delay_value=True)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=0.99)
+    before = [p.detach().clone() for p in actor.parameters()]
+    value = loss(sample)["loss"]
+    assert torch.isfinite(value)
+    value.backward()
+    torch.optim.SGD(actor.parameters(), lr=0.1).step()
+    assert any(not torch.equal(a, p) for a, p in zip(before, actor.parameters(), strict=True))

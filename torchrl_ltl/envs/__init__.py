@@ -23,7 +23,7 @@ from .office import (
 from .paper import GOAL_MAP, PAPER_GRIDWORLDS, TASK_MAP, PaperSetting, paper_gridworld, paper_setting
 from .plpomdp import MAX_DENSE_VIEW_BYTES, PLPOMDP, PROBABILITY_TOLERANCE
 from .plpomdp_env import PLPOMDPEnv
-from .product_env import HISTORY_KINDS, make_product_env, make_warehouse_env
+from .product_env import HISTORY_KINDS, WINDOW_CONTENTS, make_product_env, make_warehouse_env
 from .row_reset import RowResetEnv, reset_done_rows, resets_rows
 from .warehouse import (
     BOX_STATUSES,
@@ -50,6 +50,7 @@ __all__ = [
     "GYM_IDS",
     "GridWorld",
     "HISTORY_KINDS",
+    "WINDOW_CONTENTS",
     "HoldWrapper",
     "IndexedNames",
     "MAX_DENSE_VIEW_BYTES",

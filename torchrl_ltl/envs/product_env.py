@@ -10,7 +10,13 @@ import torch
 from torchrl.envs import Compose
 
 from ..automata import LDGBA, LabelProjection
-from ..defaults import DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
+from ..defaults import (
+    DEFAULT_HISTORY_SIZE,
+    DEFAULT_OBS_WINDOW,
+    DEFAULT_REWARD,
+    DEFAULT_REWARD_MODE,
+    DEFAULT_WINDOW_OF,
+)
 from ..errors import ConfigError
 from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, PartnerMessage
 from .gridworld import GridWorld
@@ -20,11 +26,16 @@ from .row_reset import RowResetEnv
 from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse, warehouse_automaton
 from .warehouse_env import AGENTS, WarehouseEnv
 
-__all__ = ["HISTORY_KINDS", "make_product_env", "make_warehouse_env"]
+__all__ = ["HISTORY_KINDS", "WINDOW_CONTENTS", "make_product_env", "make_warehouse_env"]
 
 #: ``"q"``: automaton states (agent aware of the task); ``"label"``: received labels (agent unaware);
 #: ``None``: no history (the observation-only baselines).
 HISTORY_KINDS = ("q", "label", None)
+
+#: What the observation window holds, and its key: the features (float ``[N, j + 1, F]``) or the
+#: observation ids (long ``[N, j + 1]``, a tenth of the bytes at ``F = 20``; the Q-network looks the
+#: features up, see :func:`~torchrl_ltl.modules.make_q_actor`'s ``observation_features``).
+WINDOW_CONTENTS = {"observation": "observation_window", "observation_index": "observation_index_window"}
 
 
 def make_product_env(
@@ -42,6 +53,7 @@ def make_product_env(
     terminate_on_sink: bool = True,
     max_steps: int | None = None,
     padding: str = "same",
+    window_of: str = DEFAULT_WINDOW_OF,
     seed: int | None = None,
     device: torch.device | str = "cpu",
 ) -> RowResetEnv:
@@ -64,6 +76,13 @@ def make_product_env(
         reward, reward_mode, epsilon, epsilon_prob, terminate_on_sink: see :class:`LDGBAProduct`.
         max_steps: episode length in world moves (ε-steps do not count); ``None`` for no time limit.
         padding: window padding at reset, see :class:`ObservationWindow`.
+        window_of: what the window holds (:data:`WINDOW_CONTENTS`): ``"observation"``, the features, as
+            ``"observation_window"`` float ``[N, obs_window, F]``; or ``"observation_index"``, the
+            observation ids, as ``"observation_index_window"`` long ``[N, obs_window]``
+            (``padding="same"`` only). The ids are the same information in fewer bytes: each step and
+            each reset writes a window, and replay buffers store two per transition; the features are
+            ``model.features[ids]``, which a Q-network looks up
+            (``make_q_actor(..., observation_features=model.features)``).
         seed: seed of the world's generator.
         device: where the tensors live.
 
@@ -91,6 +110,13 @@ def make_product_env(
             "'label', or drop history_size."
         )
     history_size = DEFAULT_HISTORY_SIZE if history_size is None else history_size
+    if window_of not in WINDOW_CONTENTS:
+        raise ConfigError(f"make_product_env: window_of={window_of!r} is not one of {list(WINDOW_CONTENTS)}.")
+    if window_of == "observation_index" and padding != "same":
+        raise ConfigError(
+            f"make_product_env: padding={padding!r} with window_of='observation_index': a window of observation "
+            "ids pads with the first observation only; pass padding='same' or window_of='observation'."
+        )
     ldgba = _automaton(task, model)
     LabelProjection(model.aps, ldgba.aps)  # every proposition of the task is one the world labels, or it says which
     product = LDGBAProduct(
@@ -101,7 +127,8 @@ def make_product_env(
         epsilon_prob=epsilon_prob,
         terminate_on_sink=terminate_on_sink,
     )
-    transforms = [product, ObservationWindow(obs_window, padding=padding)]
+    window = ObservationWindow(obs_window, in_key=window_of, out_key=WINDOW_CONTENTS[window_of], padding=padding)
+    transforms = [product, window]
     if history == "q":
         # With several acceptance sets the frontier's progress is part of the automaton state the agent knows.
         visited_key = "visited" if product.tables.num_visited > 1 else None

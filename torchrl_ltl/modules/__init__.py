@@ -13,12 +13,14 @@ from __future__ import annotations
 from .baselines import CNNQNet, LSTMQNet, MLPQNet
 from .builders import HISTORY_KEYS, Q_NET_KINDS, make_egreedy_module, make_q_actor, make_q_net
 from .dual_lstm import DualLSTMQNet
+from .feature_lookup import FeatureLookup
 from .history_encoder import HISTORY_ENCODINGS, HistoryEncoder
 from .message_q_net import MessageDualLSTMQNet
 from .multiagent import AgentwisePolicy, agent_transitions, make_agent_q_actors
 
 __all__ = [
     "DualLSTMQNet",
+    "FeatureLookup",
     "MessageDualLSTMQNet",
     "LSTMQNet",
     "CNNQNet",

@@ -15,6 +15,7 @@ from ..errors import ConfigError
 from ._checks import positive_int
 from .baselines import CNNQNet, LSTMQNet, MLPQNet
 from .dual_lstm import DualLSTMQNet
+from .feature_lookup import FeatureLookup
 
 __all__ = ["Q_NET_KINDS", "HISTORY_KEYS", "make_q_net", "make_q_actor", "make_egreedy_module"]
 
@@ -139,7 +140,8 @@ def make_q_actor(
     history: Literal["auto", "q", "label"] | None = "auto",
     history_vocab: int | None = None,
     history_length: int | None = None,
-    observation_key: NestedKey = "observation_window",
+    observation_key: NestedKey | None = None,
+    observation_features: torch.Tensor | None = None,
     history_key: NestedKey | None = None,
     action_mask_key: NestedKey | None = "action_mask",
     action_value_key: NestedKey = "action_value",
@@ -148,10 +150,11 @@ def make_q_actor(
     """Builds a :class:`~torchrl.modules.QValueActor` around a Q-network, reading sizes from an env's specs.
 
     With ``env``, the window length and feature dim come from ``observation_spec[observation_key]``
-    (``[W, F]`` per env), the action spec from ``env.full_action_spec_unbatched["action"]``, the history
-    key, length, vocabulary and padding id from the observation spec (an integer ``Bounded`` history
-    spec gives vocabulary ``high + 1`` and, when ``low < 0``, the padding id ``low``; a ``Categorical`` one
-    gives vocabulary ``n``). Anything also passed explicitly must agree with the specs. Without ``env``
+    (``[W, F]`` per env; ``[W]`` for a window of observation ids, with ``observation_features``), the
+    action spec from ``env.full_action_spec_unbatched["action"]``, the history key, length, vocabulary
+    and padding id from the observation spec (an integer ``Bounded`` history spec gives vocabulary
+    ``high + 1`` and, when ``low < 0``, the padding id ``low``; a ``Categorical`` one gives vocabulary
+    ``n``). Anything also passed explicitly must agree with the specs. Without ``env``
     pass the sizes.
 
     The actor reads ``observation_key`` (and ``history_key``), writes ``action_value_key`` [*B, n],
@@ -178,7 +181,12 @@ def make_q_actor(
             ``"q_history"`` / ``"label_history"`` the env emits, for the baselines ``None``.
         history_vocab (int, optional): ``ldgba.num_states`` (q) or ``2 ** len(aps)`` (label).
         history_length (int, optional): k.
-        observation_key (NestedKey): window key. Defaults to ``"observation_window"``.
+        observation_key (NestedKey, optional): window key. Defaults to ``"observation_window"``, or
+            ``"observation_index_window"`` with ``observation_features``.
+        observation_features (torch.Tensor, optional): the world's feature table ``[O, F]``
+            (``model.features``) for a window of observation ids (``make_product_env(...,
+            window_of="observation_index")``): the network is wrapped in :class:`FeatureLookup`, so it sees
+            the features; ``feature_dim`` is the table's ``F``.
         history_key (NestedKey, optional): history key; defaults to :data:`HISTORY_KEYS` ``[history]``.
         action_mask_key (NestedKey, optional): bool ``[*B, n]`` mask key; None for no mask.
         action_value_key (NestedKey): where the Q-values go. Defaults to ``"action_value"``.
@@ -212,13 +220,40 @@ def make_q_actor(
     elif history is None:
         raise ConfigError("kind='dual_lstm' needs a history: pass history='q', 'label' or 'auto' (from the env).")
 
+    if observation_features is not None:
+        if not isinstance(observation_features, torch.Tensor) or observation_features.dim() != 2:
+            raise ConfigError(
+                "observation_features must be the world's [num_observations, F] feature table (model.features), "
+                f"got {observation_features!r:.80}."
+            )
+        feature_dim = _merge("feature_dim", feature_dim, observation_features.shape[1])
+    if observation_key is None:
+        observation_key = "observation_window" if observation_features is None else "observation_index_window"
     if env is not None:
         observation_spec = env.full_observation_spec_unbatched
         window_spec = _spec_entry(observation_spec, observation_key, "observation window")
-        if window_spec.ndim < 2:
-            raise ConfigError(f"the env's {observation_key!r} spec has shape {window_spec.shape}, expected [W, F].")
-        window_length = _merge("window_length", window_length, window_spec.shape[-2])
-        feature_dim = _merge("feature_dim", feature_dim, window_spec.shape[-1])
+        if observation_features is None:
+            if window_spec.ndim < 2:
+                raise ConfigError(
+                    f"the env's {observation_key!r} spec has shape {window_spec.shape}, expected [W, F]; for a "
+                    "window of observation ids pass observation_features=model.features."
+                )
+            window_length = _merge("window_length", window_length, window_spec.shape[-2])
+            feature_dim = _merge("feature_dim", feature_dim, window_spec.shape[-1])
+        else:
+            ids = _vocab_from_spec(window_spec)
+            if window_spec.ndim < 1 or window_spec.dtype.is_floating_point or ids is None:
+                raise ConfigError(
+                    f"observation_features given, but the env's {observation_key!r} spec is {window_spec}; it "
+                    "must be a window of observation ids, long [W] (make_product_env(..., "
+                    "window_of='observation_index')), or drop observation_features."
+                )
+            if ids > observation_features.shape[0]:
+                raise ConfigError(
+                    f"the env's {observation_key!r} holds ids up to {ids - 1}, but observation_features has "
+                    f"{observation_features.shape[0]} rows; pass the same world's model.features."
+                )
+            window_length = _merge("window_length", window_length, window_spec.shape[-1])
         env_action_spec = env.full_action_spec_unbatched["action"]
         if action_spec is not None and _action_count(action_spec) != _action_count(env_action_spec):
             raise ConfigError(f"action_spec {action_spec} does not match the env's action spec {env_action_spec}.")
@@ -269,6 +304,8 @@ def make_q_actor(
         history_length=history_length,
         **net_kwargs,
     )
+    if observation_features is not None:
+        net = FeatureLookup(observation_features, net)
     return QValueActor(
         net,
         in_keys=in_keys,
