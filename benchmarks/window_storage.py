@@ -5,12 +5,13 @@ Usage:
 
 ``make_product_env``'s window holds the features, float ``[N, 5, F]`` (1.6 MB at batch 4096 on the Task 2
 map): each step writes a new one, and when rows end the reset writes another (the transition just returned
-keeps its final window). A window of observation ids, long ``[N, 5]``, is the same information in a tenth of
-the bytes for any feature table; a Q-network would look the features up (one gather of ``[N, 5, F]`` per
-forward pass, which the policy then pays instead of the env). Both stacks here are
-``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct(Task 2), ObservationWindow(5), AutomatonHistory(3)))``, the
-second with ``ObservationWindow(5, in_key="observation_index")``; they and env_throughput.py's plain loop
-take turns every ``--calls`` steps (see env_throughput_ab.py), figures are medians over the rounds.
+keeps its final window). ``make_product_env(..., window_of="observation_index")`` keeps a window of
+observation ids instead, long ``[N, 5]``: the same information in a tenth of the bytes; the Q-network looks
+the features up (``make_q_actor(..., observation_features=model.features)``: one gather of ``[N, 5, F]`` per
+forward pass, which the policy pays instead of the env, while the replay buffer stores the ids). Both stacks
+are ``make_product_env`` with the authors' Task 2 automaton, window 5, q history 3; they and
+env_throughput.py's plain loop (float window) take turns every ``--calls`` steps (see
+env_throughput_ab.py), figures are medians over the rounds.
 """
 
 from __future__ import annotations
@@ -22,22 +23,21 @@ import statistics
 import torch
 from env_throughput import HISTORY, MAX_STEPS, WINDOW, WORKLOADS, _actions, _load, plain_product_loop
 from env_throughput_ab import compare
-from torchrl.envs import Compose
 
 from torchrl_ltl.automata import authors_automaton
-from torchrl_ltl.envs import PLPOMDPEnv, RowResetEnv, paper_gridworld
-from torchrl_ltl.transforms import AutomatonHistory, LDGBAProduct, ObservationWindow
+from torchrl_ltl.envs import RowResetEnv, make_product_env, paper_gridworld
 
 
 def stack(model, batch: int, window_of: str) -> RowResetEnv:
-    out_key = "observation_window" if window_of == "observation" else f"{window_of}_window"
-    return RowResetEnv(
-        PLPOMDPEnv(model, num_envs=batch, max_steps=MAX_STEPS, seed=0),
-        Compose(
-            LDGBAProduct(authors_automaton("task2")),
-            ObservationWindow(WINDOW, in_key=window_of, out_key=out_key),
-            AutomatonHistory(HISTORY),
-        ),
+    return make_product_env(
+        model,
+        authors_automaton("task2"),
+        num_envs=batch,
+        max_steps=MAX_STEPS,
+        obs_window=WINDOW,
+        history_size=HISTORY,
+        window_of=window_of,
+        seed=0,
     )
 
 

@@ -182,6 +182,18 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         ConfigError,
         r"task must be an LTL formula string or an LDGBA, got int",
     ),
+    (
+        "make_product_env window_of='features'",
+        lambda: make_product_env(_model(), TASK2, num_envs=2, window_of="features"),
+        ConfigError,
+        r"window_of='features' is not one of \['observation', 'observation_index'\]",
+    ),
+    (
+        "make_product_env id window with constant padding",
+        lambda: make_product_env(_model(), TASK2, num_envs=2, window_of="observation_index", padding="constant"),
+        ConfigError,
+        r"padding='constant' with window_of='observation_index'.*pass padding='same'",
+    ),
     ("make_warehouse_env task='GF c'", lambda: make_warehouse_env(2, task="GF c"), UnknownPropositionError, r"c"),
     ("LDGBA.from_ltl syntax", lambda: LDGBA.from_ltl("GF (a &"), LTLSyntaxError, r"GF \(a &"),
     ("LDGBA.from_ltl timeout=0", lambda: LDGBA.from_ltl("GF a", timeout=0), ConfigError, r"timeout=0: expected"),

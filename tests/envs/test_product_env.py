@@ -192,6 +192,10 @@ def test_actor_on_a_window_of_observation_ids_sees_the_features():
         make_q_actor("dual_lstm", floats, observation_key="observation_window", observation_features=world.features)
     with pytest.raises(ConfigError, match="observation_features has 3 rows"):
         make_q_actor("dual_lstm", ids, observation_features=torch.eye(3))
+    with pytest.raises(ConfigError, match=r"must be the world's \[num_observations, F\] feature table"):
+        make_q_actor("dual_lstm", ids, observation_features=torch.zeros(3))
+    with pytest.raises(ConfigError, match=r"float \[num_observations, F\] table \(model.features\), got torch.int64"):
+        FeatureLookup(torch.zeros(3, 2, dtype=torch.long), lookup.net)
 
 
 def test_dqn_learns_from_replayed_windows_of_observation_ids():
