@@ -50,6 +50,7 @@ from torchrl_ltl.training import (
     make_task_env,
     seed_everything,
     task_world,
+    window_features,
 )
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -105,7 +106,8 @@ def make_policy(cfg: BulletOfficeConfig, run_cfg: DQNConfig, tabular_env, model,
         gamma = run_cfg.loss.gamma or model.metadata["paper"].gamma
         oracle = Oracle(model, ldgba, gamma=gamma, reward=run_cfg.env.reward, reward_mode=str(run_cfg.env.reward_mode))
         return oracle.policy()
-    actor = make_q_actor(str(run_cfg.network.kind), tabular_env, **run_cfg.network.sizes())
+    actor = make_q_actor(str(run_cfg.network.kind), tabular_env, **run_cfg.network.sizes(),
+                         observation_features=window_features(run_cfg.env, model))  # fmt: skip
     if cfg.policy == "model":
         actor.load_state_dict(
             torch.load(Path(cfg.run_dir) / "model.pt", weights_only=False, map_location="cpu")["actor"]

@@ -50,6 +50,7 @@ from torchrl_ltl.training import (
     start_run,
     task_world,
     torch_threads,
+    window_features,
 )
 
 #: The evaluation metrics printed after each evaluation and in the final summary line.
@@ -90,7 +91,8 @@ def train(cfg: DictConfig) -> dict:
 
     # Q-network wired to the env's specs, greedy actor + mask-aware ε-greedy exploration.
     # On config.device with the envs and the replay buffer, so that no batch changes device on the way.
-    actor = make_q_actor(str(config.network.kind), train_env, **config.network.sizes()).to(config.device)
+    actor = make_q_actor(str(config.network.kind), train_env, **config.network.sizes(),
+                         observation_features=window_features(config.env, model)).to(config.device)  # fmt: skip
     egreedy = make_egreedy_module(actor, eps_init=config.exploration.eps_init, eps_end=config.exploration.eps_end)
     egreedy = egreedy.to(config.device)
     schedule = make_schedule(config.exploration, total_frames=total_frames, max_steps=max_steps)

@@ -98,3 +98,15 @@ def test_final_report_is_the_best_policy_on_held_out_episodes(recipe, make_cfg, 
 def test_final_seed_must_differ_from_the_evaluation_seed(recipe, make_cfg):
     with pytest.raises(ConfigError, match=r"eval\.final_seed=12345 equals eval\.seed"):
         recipe.train(make_cfg("task2_static_label", "eval.final_seed=12345"))
+
+
+def test_window_of_observation_ids(recipe, make_cfg, tmp_path):
+    """env.window_of=observation_index: the env and the replay buffer keep observation ids, the actor looks the
+    features up; the run trains and evaluates as with the feature window."""
+    cfg = make_cfg("task2_static_q", "env.window_of=observation_index")
+    metrics = recipe.train(cfg)
+    assert metrics["frames"] == 256 and metrics["updates"] == (2 * 2 if cfg.loss.n_steps == 1 else 2)
+    assert metrics["config"]["env"]["window_of"] == "observation_index"
+    assert 0.0 <= metrics["final"]["ratio_to_oracle"]
+    saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
+    assert not any("features" in key for key in saved)  # the table is the world's, not a weight

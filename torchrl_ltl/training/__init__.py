@@ -50,7 +50,7 @@ from .run import RunStart, exit_code, report, start_run
 from .seeding import seed_everything
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
-from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, warehouse_world
+from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, warehouse_world, window_features
 
 register_configs()
 
@@ -103,6 +103,7 @@ __all__ = [
     "make_replay_buffer",
     "make_schedule",
     "make_task_env",
+    "window_features",
     "make_warehouse_stack",
     "register_configs",
     "report",

@@ -31,8 +31,22 @@ from typing import Any, ClassVar, Optional
 from hydra.core.config_store import ConfigStore
 
 from ..automata import AUTHORS_AUTOMATA, REWARD_MODES
-from ..defaults import DEFAULT_GAMMA, DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
-from ..envs import DYNAMIC_MODELS, OBSERVATION_SETTINGS, OFFICE_TASKS, PAPER_GRIDWORLDS, WAREHOUSE_MAX_STEPS
+from ..defaults import (
+    DEFAULT_GAMMA,
+    DEFAULT_HISTORY_SIZE,
+    DEFAULT_OBS_WINDOW,
+    DEFAULT_REWARD,
+    DEFAULT_REWARD_MODE,
+    DEFAULT_WINDOW_OF,
+)
+from ..envs import (
+    DYNAMIC_MODELS,
+    OBSERVATION_SETTINGS,
+    OFFICE_TASKS,
+    PAPER_GRIDWORLDS,
+    WAREHOUSE_MAX_STEPS,
+    WINDOW_CONTENTS,
+)
 from ..envs.warehouse import Warehouse
 from ..errors import ConfigError
 from ..modules import Q_NET_KINDS, DualLSTMQNet, MessageDualLSTMQNet
@@ -95,6 +109,7 @@ AutomatonSource = _choices("AutomatonSource", ["spot", "authors"])
 RewardMode = _choices("RewardMode", REWARD_MODES)
 EpsilonMode = _choices("EpsilonMode", EPSILON_MODES)
 HistoryKind = _choices("HistoryKind", ["q", "label"])
+WindowContents = _choices("WindowContents", WINDOW_CONTENTS)
 QNetKind = _choices("QNetKind", Q_NET_KINDS)
 HistoryEncoding = _choices("HistoryEncoding", HISTORY_ENCODINGS)
 Schedule = _choices("Schedule", EPSILON_SCHEDULES)
@@ -156,6 +171,9 @@ class EnvConfig:
     history: Optional[HistoryKind] = HistoryKind.q
     history_size: int = knob(DEFAULT_HISTORY_SIZE, low=1)  # k (paper: 3 for Task 2, 5 for Task 1)
     obs_window: int = knob(DEFAULT_OBS_WINDOW, low=1)  # j + 1, observations in the window (paper 5)
+    # observation: the window holds the features | observation_index: the observation ids (a tenth of the
+    # bytes in the env and the replay buffer; the Q-network looks the features up)
+    window_of: WindowContents = WindowContents(DEFAULT_WINDOW_OF)
     max_steps: Optional[int] = knob(None, low=1)  # world moves per episode; null: the paper's
     num_envs: int = knob(64, low=1)  # envs stepped together (paper 1): a batched call costs about one row's
 

@@ -23,7 +23,7 @@ from ..envs import (
 )
 from .configs import OFFICE, DQNConfig, EnvConfig, WarehouseConfig, WarehouseEnvConfig
 
-__all__ = ["make_task_env", "make_warehouse_stack", "run_length", "task_world", "warehouse_world"]
+__all__ = ["make_task_env", "make_warehouse_stack", "run_length", "task_world", "warehouse_world", "window_features"]
 
 
 def task_world(cfg: EnvConfig, *, start: Any = None) -> tuple[PLPOMDP, PaperSetting, LDGBA]:
@@ -86,9 +86,16 @@ def make_task_env(
         epsilon=str(cfg.epsilon),
         epsilon_prob=cfg.epsilon_prob,
         max_steps=max_steps,
+        window_of=str(cfg.window_of),
         seed=seed,
         device=device,
     )
+
+
+def window_features(cfg: EnvConfig, model: PLPOMDP) -> torch.Tensor | None:
+    """``make_q_actor``'s ``observation_features`` for the env of ``cfg``: the world's feature table when the
+    window holds observation ids (``env.window_of=observation_index``), else None."""
+    return model.features if str(cfg.window_of) == "observation_index" else None
 
 
 def warehouse_world(cfg: WarehouseEnvConfig) -> tuple[Warehouse, LDGBA]:
