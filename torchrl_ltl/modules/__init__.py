@@ -3,6 +3,9 @@
 Tensordict conventions (see ``DESIGN.md``): ``"observation_window"`` float ``[*B, j + 1, F]`` and
 ``"q_history"`` / ``"label_history"`` long ``[*B, k]``, oldest entry first, ``-1`` in the slots of a history
 not yet filled; ``"action_mask"`` bool ``[*B, A + E]``; the networks write ``"action_value"`` ``[*B, A + E]``.
+An env whose window holds observation ids (``"observation_index_window"`` long ``[*B, j + 1]``,
+``make_product_env(..., window_of="observation_index")``) feeds the same networks through
+:class:`FeatureLookup` (``make_q_actor(..., observation_features=model.features)``).
 Multi-agent envs keep these per agent under ``"agents"`` (plus ``"partner_q_history"``, the message); one
 actor per agent runs on its agent's slice (:func:`make_agent_q_actors`, :class:`AgentwisePolicy`,
 :func:`agent_transitions`).
