@@ -11,7 +11,9 @@ the features up (``make_q_actor(..., observation_features=model.features)``: one
 forward pass, which the policy pays instead of the env, while the replay buffer stores the ids). Both stacks
 are ``make_product_env`` with the authors' Task 2 automaton, window 5, q history 3; they and
 env_throughput.py's plain loop (float window) take turns every ``--calls`` steps (see
-env_throughput_ab.py), figures are medians over the rounds.
+env_throughput_ab.py), figures are medians over the rounds. With ``--actor`` each step is also the greedy
+dual-LSTM actor choosing the actions (``make_q_actor``, no grad), what a collector runs per step: the id
+window's actor pays the feature lookup.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from env_throughput_ab import compare
 
 from torchrl_ltl.automata import authors_automaton
 from torchrl_ltl.envs import RowResetEnv, make_product_env, paper_gridworld
+from torchrl_ltl.modules import make_q_actor
 
 
 def stack(model, batch: int, window_of: str) -> RowResetEnv:
@@ -41,16 +44,26 @@ def stack(model, batch: int, window_of: str) -> RowResetEnv:
     )
 
 
-def stepper(env: RowResetEnv, random_actions: bool):
+def stepper(env: RowResetEnv, random_actions: bool, actor=None):
     actions = _actions(env.action_spec.space.n, env.batch_size[0], torch.Generator().manual_seed(1), random_actions)
     carry = env.reset()
 
     def step() -> None:
         nonlocal carry
-        carry["action"] = actions()
+        if actor is None:
+            carry["action"] = actions()
+        else:
+            with torch.no_grad():
+                actor(carry)
         _, carry = env.step_and_maybe_reset(carry)
 
     return step
+
+
+def actor_of(env: RowResetEnv, model, window_of: str):
+    torch.manual_seed(0)
+    features = model.features if window_of == "observation_index" else None
+    return make_q_actor("dual_lstm", env, observation_features=features)
 
 
 def main() -> None:
@@ -60,16 +73,19 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=80)
     parser.add_argument("--calls", type=int, default=12, help="steps of each per round")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--actor", action="store_true", help="the greedy dual-LSTM actor chooses the actions")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     model = paper_gridworld(args.world)
     load_before = os.getloadavg()
     rows = []
-    for random_actions in (False, True):
+    for random_actions in (False,) if args.actor else (False, True):
+        envs = {name: stack(model, args.batch, name) for name in ("observation", "observation_index")}
+        actors = {name: actor_of(env, model, name) if args.actor else None for name, env in envs.items()}
         fns = {
             "plain": plain_product_loop(model, args.batch, torch.Generator().manual_seed(0), random_actions),
-            "features": stepper(stack(model, args.batch, "observation"), random_actions),
-            "ids": stepper(stack(model, args.batch, "observation_index"), random_actions),
+            "features": stepper(envs["observation"], random_actions, actors["observation"]),
+            "ids": stepper(envs["observation_index"], random_actions, actors["observation_index"]),
         }
         times = compare(fns, args.rounds, args.calls)
         rate = {name: args.batch * args.calls / statistics.median(t) for name, t in times.items()}
@@ -78,7 +94,7 @@ def main() -> None:
             for name in ("features", "ids")
         }
         gain = statistics.median(f / i for f, i in zip(times["features"], times["ids"], strict=True))
-        rows.append((WORKLOADS[random_actions], rate, ratio, gain))
+        rows.append(("greedy actor" if args.actor else WORKLOADS[random_actions], rate, ratio, gain))
     print(f"\npaper_gridworld({args.world!r}), batch {args.batch}, {args.rounds} rounds of {args.calls} steps each")
     print(f"torch threads = {args.threads}; load average {_load(load_before)} before, {_load(os.getloadavg())} after\n")
     print("| actions | plain loop (steps/s) | feature window (steps/s) | id window (steps/s) | features / plain "
