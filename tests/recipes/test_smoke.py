@@ -111,3 +111,15 @@ def test_shaping_changes_the_targets_not_the_reported_returns(recipe, make_cfg):
     # Task 2 pays 10 per step of its final loop; shaped rewards (γΦ' - Φ, γ = 0.99) are not multiples of 10.
     returns = torch.tensor(metrics["episode_returns"])
     assert len(returns) >= 8 and torch.equal(returns % 10, torch.zeros_like(returns))
+
+
+def test_window_of_observation_ids(recipe, make_cfg, tmp_path):
+    """env.window_of=observation_index: the env and the replay buffer keep observation ids, the actor looks the
+    features up; the run trains and evaluates as with the feature window."""
+    cfg = make_cfg("task2_static_q", "env.window_of=observation_index")
+    metrics = recipe.train(cfg)
+    assert metrics["frames"] == 256 and metrics["updates"] == (2 * 2 if cfg.loss.n_steps == 1 else 2)
+    assert metrics["config"]["env"]["window_of"] == "observation_index"
+    assert 0.0 <= metrics["final"]["ratio_to_oracle"]
+    saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
+    assert not any("features" in key for key in saved)  # the table is the world's, not a weight

@@ -7,10 +7,16 @@
 from __future__ import annotations
 
 import torch
-from torchrl.envs import Compose, TransformedEnv
+from torchrl.envs import Compose
 
 from ..automata import LDGBA, LabelProjection
-from ..defaults import DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW, DEFAULT_REWARD, DEFAULT_REWARD_MODE
+from ..defaults import (
+    DEFAULT_HISTORY_SIZE,
+    DEFAULT_OBS_WINDOW,
+    DEFAULT_REWARD,
+    DEFAULT_REWARD_MODE,
+    DEFAULT_WINDOW_OF,
+)
 from ..errors import ConfigError
 from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, PartnerMessage, PreviousAction
 from .gridworld import GridWorld
@@ -20,11 +26,16 @@ from .row_reset import RowResetEnv
 from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse, warehouse_automaton
 from .warehouse_env import AGENTS, WarehouseEnv
 
-__all__ = ["HISTORY_KINDS", "make_product_env", "make_warehouse_env"]
+__all__ = ["HISTORY_KINDS", "WINDOW_CONTENTS", "make_product_env", "make_warehouse_env"]
 
 #: ``"q"``: automaton states (agent aware of the task); ``"label"``: received labels (agent unaware);
 #: ``None``: no history (the observation-only baselines).
 HISTORY_KINDS = ("q", "label", None)
+
+#: What the observation window holds, and its key: the features (float ``[N, j + 1, F]``) or the
+#: observation ids (long ``[N, j + 1]``, a tenth of the bytes at ``F = 20``; the Q-network looks the
+#: features up, see :func:`~torchrl_ltl.modules.make_q_actor`'s ``observation_features``).
+WINDOW_CONTENTS = {"observation": "observation_window", "observation_index": "observation_index_window"}
 
 
 def make_product_env(
@@ -43,6 +54,7 @@ def make_product_env(
     max_steps: int | None = None,
     padding: str = "same",
     previous_action: bool = False,
+    window_of: str = DEFAULT_WINDOW_OF,
     seed: int | None = None,
     device: torch.device | str = "cpu",
 ) -> RowResetEnv:
@@ -66,7 +78,15 @@ def make_product_env(
         max_steps: episode length in world moves (ε-steps do not count); ``None`` for no time limit.
         padding: window padding at reset, see :class:`ObservationWindow`.
         previous_action: window the observation with the last world move appended
-            (:class:`PreviousAction`, ``"observation_and_action"``) instead of the observation alone.
+            (:class:`PreviousAction`, ``"observation_and_action"``) instead of the observation alone
+            (``window_of="observation"`` only).
+        window_of: what the window holds (:data:`WINDOW_CONTENTS`): ``"observation"``, the features, as
+            ``"observation_window"`` float ``[N, obs_window, F]``; or ``"observation_index"``, the
+            observation ids, as ``"observation_index_window"`` long ``[N, obs_window]``
+            (``padding="same"`` only). The ids are the same information in fewer bytes: each step and
+            each reset writes a window, and replay buffers store two per transition; the features are
+            ``model.features[ids]``, which a Q-network looks up
+            (``make_q_actor(..., observation_features=model.features)``).
         seed: seed of the world's generator.
         device: where the tensors live.
 
@@ -94,6 +114,18 @@ def make_product_env(
             "'label', or drop history_size."
         )
     history_size = DEFAULT_HISTORY_SIZE if history_size is None else history_size
+    if window_of not in WINDOW_CONTENTS:
+        raise ConfigError(f"make_product_env: window_of={window_of!r} is not one of {list(WINDOW_CONTENTS)}.")
+    if window_of == "observation_index" and previous_action:
+        raise ConfigError(
+            "make_product_env: previous_action=True with window_of='observation_index': a window of observation ids "
+            "has no room for the moves; pass window_of='observation' or previous_action=False."
+        )
+    if window_of == "observation_index" and padding != "same":
+        raise ConfigError(
+            f"make_product_env: padding={padding!r} with window_of='observation_index': a window of observation "
+            "ids pads with the first observation only; pass padding='same' or window_of='observation'."
+        )
     ldgba = _automaton(task, model)
     LabelProjection(model.aps, ldgba.aps)  # every proposition of the task is one the world labels, or it says which
     product = LDGBAProduct(
@@ -105,8 +137,9 @@ def make_product_env(
         terminate_on_sink=terminate_on_sink,
     )
     moves = [PreviousAction(model.num_actions)] if previous_action else []
-    window_of = moves[0].out_key if moves else "observation"
-    transforms = [product, *moves, ObservationWindow(obs_window, in_key=window_of, padding=padding)]
+    window_in = moves[0].out_key if moves else window_of
+    window = ObservationWindow(obs_window, in_key=window_in, out_key=WINDOW_CONTENTS[window_of], padding=padding)
+    transforms = [product, *moves, window]
     if history == "q":
         # With several acceptance sets the frontier's progress is part of the automaton state the agent knows.
         visited_key = "visited" if product.tables.num_visited > 1 else None
@@ -142,14 +175,15 @@ def make_warehouse_env(
     world: Warehouse | None = None,
     seed: int | None = None,
     device: torch.device | str = "cpu",
-) -> TransformedEnv:
+) -> RowResetEnv:
     """The paper's two-agent warehouse, ready for decentralised DQN with q-state messages.
 
-    ``TransformedEnv(WarehouseEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory,
+    ``RowResetEnv(WarehouseEnv, Compose(LDGBAProduct, ObservationWindow, AutomatonHistory,
     PartnerMessage))``, every transform on the per-agent keys under ``"agents"`` (agent dim after the
-    batch dim). One :class:`LDGBAProduct` runs both agents' automata along the agent dim (the same task
-    for both; each reads only its own labels), adds each agent's task reward to its own
-    ``("agents", "reward")`` and ends the shared episode when either automaton enters its rejecting sink.
+    batch dim); auto-resets redraw only the rows that end, as in :func:`make_product_env`. One
+    :class:`LDGBAProduct` runs both agents' automata along the agent dim (the same task for both; each
+    reads only its own labels), adds each agent's task reward to its own ``("agents", "reward")`` and ends
+    the shared episode when either automaton enters its rejecting sink.
     Each agent keeps its own observation window and q history; :class:`PartnerMessage` hands each agent
     the other's q history. Keys (``N`` = ``num_envs``, 2 agents, ``A + E`` actions per agent):
 
@@ -232,7 +266,7 @@ def make_warehouse_env(
         ),
         PartnerMessage((AGENTS, "q_history"), (AGENTS, "partner_q_history")),
     )
-    return TransformedEnv(base, transforms)
+    return RowResetEnv(base, transforms)
 
 
 # LDGBAProduct's keys (``<name>_key``), each under the agent group with its default name.

@@ -51,7 +51,15 @@ from .seeding import seed_everything
 from .shaping import AutomatonShaping, automaton_potential, make_automaton_shaping
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
-from .worlds import make_task_env, make_warehouse_stack, run_length, task_world, task_yardstick, warehouse_world
+from .worlds import (
+    make_task_env,
+    make_warehouse_stack,
+    run_length,
+    task_world,
+    task_yardstick,
+    warehouse_world,
+    window_features,
+)
 
 register_configs()
 
@@ -107,6 +115,7 @@ __all__ = [
     "make_replay_buffer",
     "make_schedule",
     "make_task_env",
+    "window_features",
     "make_warehouse_stack",
     "register_configs",
     "report",

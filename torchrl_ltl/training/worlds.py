@@ -26,7 +26,15 @@ from ..evaluation import Oracle, belief_yardstick, yardstick_skip_reason
 from .configs import OFFICE, DQNConfig, EnvConfig, WarehouseConfig, WarehouseEnvConfig
 from .threads import torch_threads
 
-__all__ = ["make_task_env", "make_warehouse_stack", "run_length", "task_world", "task_yardstick", "warehouse_world"]
+__all__ = [
+    "make_task_env",
+    "make_warehouse_stack",
+    "run_length",
+    "task_world",
+    "task_yardstick",
+    "warehouse_world",
+    "window_features",
+]
 
 
 def task_world(cfg: EnvConfig, *, start: Any = None) -> tuple[PLPOMDP, PaperSetting, LDGBA]:
@@ -90,6 +98,7 @@ def make_task_env(
         epsilon_prob=cfg.epsilon_prob,
         max_steps=max_steps,
         previous_action=cfg.previous_action,
+        window_of=str(cfg.window_of),
         seed=seed,
         device=device,
     )
@@ -133,6 +142,12 @@ def task_yardstick(cfg: DQNConfig, model: PLPOMDP, ldgba: LDGBA, *, steps: int, 
             reward_mode=str(cfg.env.reward_mode),
             oracle=oracle,
         )
+
+
+def window_features(cfg: EnvConfig, model: PLPOMDP) -> torch.Tensor | None:
+    """``make_q_actor``'s ``observation_features`` for the env of ``cfg``: the world's feature table when the
+    window holds observation ids (``env.window_of=observation_index``), else None."""
+    return model.features if str(cfg.window_of) == "observation_index" else None
 
 
 def warehouse_world(cfg: WarehouseEnvConfig) -> tuple[Warehouse, LDGBA]:
