@@ -6,10 +6,10 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Composite, TensorSpec
-from torchrl.envs import Transform
 
 from ..errors import ConfigError
 from ._checks import ROOT_HINT, keep_unreset, parent_env, positive_int, require, spec_entry, vocab_size
+from ._state import TensorDictStateTransform
 
 __all__ = ["PAD_ID", "AutomatonHistory", "LabelHistory"]
 
@@ -17,11 +17,8 @@ __all__ = ["PAD_ID", "AutomatonHistory", "LabelHistory"]
 PAD_ID = -1
 
 
-class _ChangeHistory(Transform):
+class _ChangeHistory(TensorDictStateTransform):
     """The last ``size`` distinct values of an integer key, newest last; see the subclasses."""
-
-    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
-    resets_rows = True
 
     #: a value never appended (the empty label), or None.
     ignored: int | None = None
@@ -30,14 +27,6 @@ class _ChangeHistory(Transform):
         self.size = positive_int("size", size, type(self).__name__)
         super().__init__(in_keys=[in_key], out_keys=[out_key])
         self.vocab: int | None = None  # read from the env's spec of in_key
-
-    @property
-    def in_key(self) -> NestedKey:
-        return self.in_keys[0]
-
-    @property
-    def out_key(self) -> NestedKey:
-        return self.out_keys[0]
 
     # ------------------------------------------------------------------ specs
     def _vocab(self, source: Composite) -> tuple[int, TensorSpec]:
@@ -56,15 +45,6 @@ class _ChangeHistory(Transform):
         shape = (*spec.shape, self.size)
         composite[self.out_key] = Bounded(low=PAD_ID, high=vocab - 1, shape=shape, dtype=torch.long, device=spec.device)
         return composite
-
-    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        return self._add_spec(observation_spec, observation_spec)
-
-    def transform_input_spec(self, input_spec: Composite) -> Composite:
-        parent = parent_env(self, "to read the spec of its input")
-        input_spec = input_spec.clone()
-        self._add_spec(input_spec["full_state_spec"], parent.full_observation_spec)
-        return input_spec
 
     # ------------------------------------------------------------------ data
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -86,24 +66,6 @@ class _ChangeHistory(Transform):
         shifted = torch.cat([history[..., 1:], value.unsqueeze(-1)], -1)
         next_tensordict.set(self.out_key, torch.where(append.unsqueeze(-1), shifted, history))
         return next_tensordict
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Offline: the history of a transition (``("next", out_key)``), or a first one without ``"next"``.
-
-        A root without ``out_key`` starts the history as a reset does (``[-1, ..., -1, value]``).
-        """
-        next_tensordict = tensordict.get("next", None)
-        if self.out_key not in tensordict.keys(True, True):
-            self._reset(tensordict.empty(), tensordict)
-        elif next_tensordict is None:
-            raise ConfigError(
-                f"{type(self).__name__}: offline use needs a transition (root {self.out_key!r} and "
-                f"('next', {self.in_key!r})) or a first step (no root {self.out_key!r}); the tensordict has "
-                f"{self.out_key!r} but no 'next' entry."
-            )
-        if next_tensordict is not None:
-            tensordict.set("next", self._step(tensordict, next_tensordict))
-        return tensordict
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(size={self.size}, in_key={self.in_key!r}, out_key={self.out_key!r})"

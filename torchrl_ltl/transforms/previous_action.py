@@ -6,15 +6,15 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Composite, TensorSpec, Unbounded
-from torchrl.envs import Transform
 
 from ..errors import ConfigError
-from ._checks import ROOT_HINT, keep_unreset, parent_env, positive_int, require, spec_entry
+from ._checks import ROOT_HINT, keep_unreset, positive_int, require, spec_entry
+from ._state import TensorDictStateTransform
 
 __all__ = ["PreviousAction"]
 
 
-class PreviousAction(Transform):
+class PreviousAction(TensorDictStateTransform):
     """``out_key = cat(in_key, one_hot(last world move))``: ``[*B, F]`` observations become ``[*B, F + A]``.
 
     Under partial observation the moves taken are part of what the agent knows: with them a window of
@@ -50,9 +50,6 @@ class PreviousAction(Transform):
         [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
     """
 
-    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
-    resets_rows = True
-
     def __init__(
         self,
         num_actions: int,
@@ -71,14 +68,6 @@ class PreviousAction(Transform):
         super().__init__(in_keys=[in_key], out_keys=[out_key])
         self.action_key = action_key
         self.epsilon_step_key = epsilon_step_key
-
-    @property
-    def in_key(self) -> NestedKey:
-        return self.in_keys[0]
-
-    @property
-    def out_key(self) -> NestedKey:
-        return self.out_keys[0]
 
     # ------------------------------------------------------------------ specs
     def _out_spec(self, spec: TensorSpec) -> TensorSpec:
@@ -99,16 +88,6 @@ class PreviousAction(Transform):
         spec = spec_entry(source, self.in_key, "PreviousAction", "the per-step observation features")
         composite[self.out_key] = self._out_spec(spec)
         return composite
-
-    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        return self._add_spec(observation_spec, observation_spec)
-
-    def transform_input_spec(self, input_spec: Composite) -> Composite:
-        # State: batched envs send it back to their workers, and an ε-step reads the root's last move.
-        parent = parent_env(self, "to read the spec of its input")
-        input_spec = input_spec.clone()
-        self._add_spec(input_spec["full_state_spec"], parent.full_observation_spec)
-        return input_spec
 
     # ------------------------------------------------------------------ data
     def _observation(self, tensordict: TensorDictBase) -> torch.Tensor:
@@ -137,21 +116,6 @@ class PreviousAction(Transform):
         move = torch.where(moved.unsqueeze(-1), move.to(observation.dtype), previous[..., -self.num_actions :])
         next_tensordict.set(self.out_key, torch.cat([observation, move], -1))
         return next_tensordict
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Offline: ``("next", out_key)`` of a transition, or a first one (no root ``out_key``) as at reset."""
-        next_tensordict = tensordict.get("next", None)
-        if self.out_key not in tensordict.keys(True, True):
-            self._reset(tensordict.empty(), tensordict)
-        elif next_tensordict is None:
-            raise ConfigError(
-                f"PreviousAction: offline use needs a transition (root {self.out_key!r} and ('next', "
-                f"{self.in_key!r})) or a first step (no root {self.out_key!r}); the tensordict has {self.out_key!r} "
-                "but no 'next' entry."
-            )
-        if next_tensordict is not None:
-            tensordict.set("next", self._step(tensordict, next_tensordict))
-        return tensordict
 
     def __repr__(self) -> str:
         keys = f"in_key={self.in_key!r}, out_key={self.out_key!r}"

@@ -6,10 +6,10 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Composite, TensorSpec
-from torchrl.envs import Transform
 
 from ..errors import ConfigError
-from ._checks import ROOT_HINT, group_of, keep_unreset, parent_env, positive_int, require, spec_entry
+from ._checks import ROOT_HINT, group_of, keep_unreset, positive_int, require, spec_entry
+from ._state import TensorDictStateTransform
 
 __all__ = ["PADDING_MODES", "ObservationWindow"]
 
@@ -18,7 +18,7 @@ __all__ = ["PADDING_MODES", "ObservationWindow"]
 PADDING_MODES = ("same", "constant")
 
 
-class ObservationWindow(Transform):
+class ObservationWindow(TensorDictStateTransform):
     """A sliding window over the last ``size`` observations, oldest first: ``[*B, size, *obs_shape]``.
 
     The paper's ``o_t = (o_{t-j}, ..., o_t)`` with ``size = j + 1``. The window dim goes right after the
@@ -67,9 +67,6 @@ class ObservationWindow(Transform):
         True
     """
 
-    #: Its reset state is in the tensordict, row by row: ``RowResetEnv`` may reset the ending rows alone.
-    resets_rows = True
-
     def __init__(
         self,
         size: int,
@@ -100,14 +97,6 @@ class ObservationWindow(Transform):
         self.padding_value = float(padding_value)
         self.epsilon_step_key = epsilon_step_key
 
-    @property
-    def in_key(self) -> NestedKey:
-        return self.in_keys[0]
-
-    @property
-    def out_key(self) -> NestedKey:
-        return self.out_keys[0]
-
     # ------------------------------------------------------------------ specs
     def _window_spec(self, spec: TensorSpec, batch_dims: int) -> TensorSpec:
         shape = spec.shape
@@ -125,16 +114,6 @@ class ObservationWindow(Transform):
         holder = source[self._group] if self._group else source
         composite[self.out_key] = self._window_spec(spec, len(holder.shape))
         return composite
-
-    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        return self._add_spec(observation_spec, observation_spec)
-
-    def transform_input_spec(self, input_spec: Composite) -> Composite:
-        # The window is state: batched envs send it back to their workers, resets keep unreset rows.
-        parent = parent_env(self, "to read the spec of its input")
-        input_spec = input_spec.clone()
-        self._add_spec(input_spec["full_state_spec"], parent.full_observation_spec)
-        return input_spec
 
     # ------------------------------------------------------------------ data
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -164,24 +143,6 @@ class ObservationWindow(Transform):
     def _batch_dims(self, tensordict: TensorDictBase) -> int:
         """Where the window dim goes: after the batch dims of the tensordict holding ``in_key``."""
         return tensordict.get(self._group).batch_dims if self._group else tensordict.batch_dims
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Offline: the window of a transition (``("next", out_key)``), or a first one without ``"next"``.
-
-        A root without ``out_key`` starts the window as a reset does.
-        """
-        next_tensordict = tensordict.get("next", None)
-        if self.out_key not in tensordict.keys(True, True):
-            self._reset(tensordict.empty(), tensordict)
-        elif next_tensordict is None:
-            raise ConfigError(
-                f"ObservationWindow: offline use needs a transition (root {self.out_key!r} and "
-                f"('next', {self.in_key!r})) or a first step (no root {self.out_key!r}); the tensordict has "
-                f"{self.out_key!r} but no 'next' entry."
-            )
-        if next_tensordict is not None:
-            tensordict.set("next", self._step(tensordict, next_tensordict))
-        return tensordict
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(size={self.size}, in_key={self.in_key!r}, out_key={self.out_key!r})"
