@@ -1,6 +1,6 @@
 """Reductions of the ε-jumps of LDGBA tables that keep both the language and goodness for MDPs.
 
-Both rest on language inclusion between states, shown by direct simulation in the deterministic part:
+All rest on language inclusion between deterministic-part states (:func:`._inclusion.det_part_inclusion`):
 
 * a jump ``q -> d`` is dropped when ``q`` has another jump ``q -> e`` with ``L(d) ⊆ L(e)``: a strategy
   that would take the first takes the second and moves on as before, winning at least as often;
@@ -15,24 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._gfm import direct_simulation_tables
+from ._inclusion import det_part_inclusion
 from ._tables import ClassTables
 
 __all__ = ["drop_dominated_jumps", "add_covered_jumps", "absorb_into_jump_targets"]
 
 
 def _simulation(t: ClassTables) -> np.ndarray:
-    """``sim[d, e]``: deterministic-part state ``e`` directly simulates ``d`` (False outside that part)."""
-    n = t.num_states
-    sink = t.sink()
-    part = np.flatnonzero(t.det)
-    index = np.full(n, -1, np.int64)
-    index[part] = np.arange(part.size)
-    sim = np.zeros((n, n), bool)
-    sim[np.ix_(part, part)] = direct_simulation_tables(
-        index[t.delta[part]], t.marks[part], np.ones(part.size, bool), None if sink is None else int(index[sink])
-    )
-    return sim
+    return det_part_inclusion(t)
 
 
 def _with_eps(t: ClassTables, eps: list[list[int]]) -> ClassTables:

@@ -14,6 +14,7 @@ from collections.abc import Hashable
 import numpy as np
 
 from ._gfm import direct_simulation_tables
+from ._inclusion import INCLUSION_MAX_STATES, language_inclusion_tables
 from ._omega import OmegaAutomaton
 from ._tables import SINK, ClassTables, TooLarge, grow
 
@@ -92,7 +93,7 @@ def _det_row(aut: OmegaAutomaton, q: int, useful: list[bool], inf: int, num_sets
 
 
 def _det_simulation(aut: OmegaAutomaton, states: list[int], useful: list[bool]) -> np.ndarray:
-    """``sim[i, j]``: deterministic state ``states[j]`` directly simulates ``states[i]`` (so ``L(i) ⊆ L(j)``).
+    """``sim[i, j]``: ``L(states[i]) ⊆ L(states[j])`` (decided exactly for small parts, else by direct simulation).
 
     For deterministic states the relation carries over to successors, which is what lets the subset
     construction drop a dominated state without losing a run it may have to jump to later.
@@ -106,6 +107,12 @@ def _det_simulation(aut: OmegaAutomaton, states: list[int], useful: list[bool]) 
             if row and useful[row[0][0]]:
                 delta[i, c] = index[row[0][0]]
                 marks[i, c] = row[0][1]
+    if n + 1 <= INCLUSION_MAX_STATES:
+        inf = aut.inf_sets
+        num_sets = max(1, inf.bit_count())
+        remapped = np.vectorize(lambda m: _remap_marks(int(m), inf, num_sets), otypes=[np.int64])(marks)
+        remapped[n] = 0
+        return language_inclusion_tables(delta, remapped, num_sets)[:n, :n]
     return direct_simulation_tables(delta, marks, np.ones(n + 1, bool), n)[:n, :n]
 
 
@@ -344,29 +351,97 @@ def from_breakpoint(aut: OmegaAutomaton, limit: int | None = None) -> ClassTable
     return grow(aut.alphabet, num_sets, start, expand, limit)
 
 
+def _simple_components(aut: OmegaAutomaton) -> tuple[list[int], dict[int, int]]:
+    """SCCs of ``aut`` whose acceptance, restricted to the sets seen inside, is one generalized Büchi condition.
+
+    Inside a component only its own sets can recur: a ``Fin`` of an absent set holds, an ``Inf`` of one fails.
+    When every disjunct that may still hold is ``Inf(I)`` for sets ``I`` that all include one ``I0``, the
+    condition there is ``Inf(I0)`` (``I0`` empty: every cycle accepts; no disjunct left: none does).
+
+    Returns:
+        ``(comp, inf)``: the component of every state, and ``I0`` of every simple component (-1: rejecting).
+    """
+    comp = aut.sccs()
+    seen: dict[int, int] = {}
+    cyclic: set[int] = set()
+    for q in range(aut.num_states):
+        for row in aut.succ[q]:
+            for d, m in row:
+                if comp[d] == comp[q]:
+                    cyclic.add(comp[q])
+                    seen[comp[q]] = seen.get(comp[q], 0) | m
+    simple: dict[int, int] = {}
+    for c in set(comp):
+        if c not in cyclic:
+            simple[c] = -1  # no cycle: marks inside never recur
+            continue
+        present = seen.get(c, 0)
+        feasible = [(fin & present, inf) for fin, inf in aut.acceptance if not inf & ~present]
+        if any(fin for fin, _ in feasible):
+            continue
+        if not feasible:
+            simple[c] = -1
+            continue
+        least = min((inf for _, inf in feasible), key=int.bit_count)
+        if all(inf & least == least for _, inf in feasible):
+            simple[c] = least
+    return comp, simple
+
+
 def from_deterministic_emerson_lei(aut: OmegaAutomaton, limit: int | None = None) -> ClassTables:
     """A deterministic automaton with any acceptance, made limit-deterministic by guessing the winning disjunct.
 
-    The initial part is ``aut`` itself without marks. For every disjunct ``Fin(F) & Inf(I1) & ...`` of the
-    acceptance and every component of ``aut`` without ``F`` edges that holds a cycle through all ``I``
-    sets, a deterministic copy of that component (``F`` edges and exits lead to the sink, ``Ij`` becomes set
-    ``j``) is offered by an ε-jump from each of its states. A strategy jumps once the run stays in such a
-    component; deterministic initial part and copies make this good for MDPs.
+    States from which every reachable component is simple (see :func:`_simple_components`: its condition is
+    one generalized Büchi condition) form the deterministic part as they are, each component with its own
+    sets renumbered ``0, 1, ...``. The other states form the initial part, ``aut`` without marks. For every
+    disjunct ``Fin(F) & Inf(I1) & ...`` of the acceptance and every component of ``aut`` without ``F``
+    edges that holds a cycle through all ``I`` sets, a deterministic copy of that component (``F`` edges and
+    exits lead to the sink, ``Ij`` becomes set ``j``) is offered by an ε-jump from each of its initial-part
+    states. A strategy jumps once the run stays in such a component; deterministic initial part and copies
+    make this good for MDPs.
     """
-    num_sets = max([1] + [inf.bit_count() for _, inf in aut.acceptance])
+    comp, simple = _simple_components(aut)
+    simple_sets = [inf.bit_count() for inf in simple.values() if inf > 0]
+    num_sets = max([1] + [inf.bit_count() for _, inf in aut.acceptance] + simple_sets)
     parts = [(fin, inf) + aut.accepting_components(fin, inf) for fin, inf in aut.acceptance]
+    # The deterministic part: states whose every reachable component is simple (reverse topological order).
+    settled = [False] * aut.num_states
+    order = sorted(range(aut.num_states), key=lambda q: comp[q])
+    by_comp: dict[int, list[int]] = {}
+    for q in order:
+        by_comp.setdefault(comp[q], []).append(q)
+    for c in sorted(by_comp):
+        ok = c in simple and all(settled[d] or comp[d] == c for q in by_comp[c] for d in aut.successors(q))
+        for q in by_comp[c]:
+            settled[q] = ok
+
+    def settled_row(q: int) -> list:
+        inf = simple[comp[q]]
+        row = []
+        for r in aut.succ[q]:
+            if not r:
+                row.append((SINK, 0))
+                continue
+            d, m = r[0]
+            if comp[d] != comp[q] or inf < 0:
+                row.append((("I", d), 0))
+            else:
+                row.append((("I", d), _remap_marks(m, inf, num_sets)))
+        return row
 
     def expand(key: Hashable):
         if key[0] == "I":
             q = key[1]
+            if settled[q]:
+                return True, settled_row(q), ()
             row = [(("I", r[0][0]), 0) if r else (SINK, 0) for r in aut.succ[q]]
-            jumps = [("C", i, q) for i, (_, _, comp, good) in enumerate(parts) if comp[q] in good]
+            jumps = [("C", i, q) for i, (_, _, comp_i, good) in enumerate(parts) if comp_i[q] in good]
             return False, row, jumps
         _, i, q = key
-        fin, inf, comp, _ = parts[i]
+        fin, inf, comp_i, _ = parts[i]
         row = []
         for r in aut.succ[q]:
-            if r and not r[0][1] & fin and comp[r[0][0]] == comp[q]:
+            if r and not r[0][1] & fin and comp_i[r[0][0]] == comp_i[q]:
                 row.append((("C", i, r[0][0]), _remap_marks(r[0][1], inf, num_sets)))
             else:
                 row.append((SINK, 0))

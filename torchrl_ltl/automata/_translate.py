@@ -22,6 +22,7 @@ import spot
 
 from ._budget import Budget
 from ._gfm import gfm_certificate
+from ._inclusion import det_part_inclusion
 from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
 from ._minimal_dba import minimal_dba
@@ -96,7 +97,10 @@ def _shrink(t: ClassTables) -> ClassTables:
 
 
 def _certified(t: ClassTables) -> bool:
-    return gfm_certificate(t.delta, t.marks, t.eps, t.det, t.initial, t.sink())
+    if not any(t.eps):
+        return True
+    incl = det_part_inclusion(t)
+    return gfm_certificate(t.delta, t.marks, t.eps, t.det, t.initial, t.sink(), includes=lambda d, e: incl[d, e])
 
 
 def _best(
@@ -153,8 +157,10 @@ def _best(
     if best is None and capped:
         raise budget.too_many_states()
     # The jump reductions cost more than most constructions: only for the results that may still win.
+    # The range is taken before shrinking: a result that shrinks well would otherwise hide one that shrinks better.
+    unshrunk = best.size() if best is not None else 0
     for tables in sorted((t for _, t in kept), key=_rank):
-        if tables.size() > _SHRINK_RANGE * best.size():
+        if tables.size() > _SHRINK_RANGE * unshrunk:
             break
         if any(tables.eps):
             tables = _shrink(tables)
