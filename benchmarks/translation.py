@@ -6,7 +6,8 @@ Usage:
 PATH is a JSON list of ``{"formula": ..., "properties": {"size": ...}}`` records (default: the copy in
 ``benchmarks/data``). Owl's ``size`` does not count a rejecting sink, so neither do we. Formulas longer
 than ``IN_PROCESS_LENGTH`` are translated in a worker process: it is started (and its start-up timed and
-printed on its own) before the per-formula times are taken. The per-formula comparison goes to OUT
+printed on its own) before the per-formula times are taken, and so is the first translation in the process
+(importing Spot). The per-formula comparison goes to OUT
 (default ``results/translation.json``).
 """
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 from pathlib import Path
@@ -35,6 +37,11 @@ def main() -> None:
     records = json.loads(args.path.read_text())
 
     worker_seconds = start_translation_worker()
+    # The first translation in a process imports Spot and our constructions: a user pays it once, like the
+    # worker's start-up, so it is timed and printed on its own.
+    start = time.perf_counter()
+    LDGBA.from_ltl("true")
+    first_seconds = time.perf_counter() - start
     rows, failures = [], []
     for record in tqdm(records, desc="translating", unit="formula"):
         formula, owl = record["formula"], record["properties"]["size"]
@@ -67,6 +74,8 @@ def main() -> None:
         "max_ms": max(times) * 1e3,
         "slowest": slowest[0],
         "worker_startup_ms": worker_seconds * 1e3,
+        "first_translation_ms": first_seconds * 1e3,
+        "load_average": os.getloadavg(),
     }
     print(f"formulas            : {len(records)} ({len(rows)} translated, {len(failures)} failed)")
     print(f"states, ours        : {ours:,} (rejecting sink not counted)")
@@ -76,6 +85,9 @@ def main() -> None:
     print(f"translation time    : median {summary['median_ms']:.1f} ms, max {summary['max_ms']:.0f} ms")
     print(f"slowest             : {slowest[0]}")
     print(f"worker start-up     : {summary['worker_startup_ms']:.0f} ms (paid once, before the timed translations)")
+    print(f"first translation   : {summary['first_translation_ms']:.0f} ms ('true': imports Spot; paid once, untimed)")
+    load = " ".join(f"{x:.2f}" for x in summary["load_average"])
+    print(f"load average        : {load} (1, 5, 15 min, after the run)")
     for formula, err in failures:
         print(f"FAILED {formula}: {err}")
     if args.worst and larger:

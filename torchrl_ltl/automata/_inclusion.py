@@ -83,6 +83,21 @@ def det_part_inclusion(t: ClassTables) -> np.ndarray:
     Decided exactly for deterministic parts of up to :data:`INCLUSION_MAX_STATES` states; for larger ones,
     shown by direct simulation.
     """
+    key = (t.delta.tobytes(), t.marks.tobytes(), t.det.tobytes(), t.delta.shape, t.num_sets)
+    if key not in _MEMO:
+        if len(_MEMO) >= _MEMO_SIZE:
+            _MEMO.pop(next(iter(_MEMO)))
+        _MEMO[key] = _det_part_inclusion(t)
+        _MEMO[key].flags.writeable = False
+    return _MEMO[key]
+
+
+#: The jump reductions and the certificate ask again about the same tables: the last answers are kept.
+_MEMO: dict[tuple, np.ndarray] = {}
+_MEMO_SIZE = 64
+
+
+def _det_part_inclusion(t: ClassTables) -> np.ndarray:
     n = t.num_states
     sink = t.sink()
     part = np.flatnonzero(t.det)

@@ -28,13 +28,18 @@ SAT_MAX_STATES = 7
 
 
 def minimal_dba(
-    formula: spot.formula, aps: tuple[str, ...], smaller_than: int, budget: Budget | None = None
+    formula: spot.formula,
+    aps: tuple[str, ...],
+    smaller_than: int,
+    budget: Budget | None = None,
+    det: spot.twa_graph | None = None,
 ) -> ClassTables | None:
     """A deterministic LDGBA of ``formula`` with fewer than ``smaller_than`` states (sink excluded), or None.
 
     None when the formula is not of the syntactic recurrence class, when ``smaller_than`` is far above what the
     minimiser starts from (more than ``2 * SAT_MAX_STATES``), when Spot's deterministic automaton is not a
-    Büchi automaton of at most :data:`SAT_MAX_STATES` states, or when no smaller one exists.
+    Büchi automaton of at most :data:`SAT_MAX_STATES` states, or when no smaller one exists. ``det``: Spot's
+    deterministic automaton of ``formula`` (``"generic", "deterministic"``), when already translated.
     """
     # The syntactic class is read off the formula at no cost (``spot.mp_class`` may translate and determinise);
     # it covers every formula of Owl's corpus that the minimiser made smaller.
@@ -45,7 +50,10 @@ def minimal_dba(
     if budget is not None:
         budget.check()
     # Spot's bound is on the automaton before its simplifications, which often halve it.
-    det = spot.translate(formula, "generic", "deterministic", "medium", xargs=f"det-max-states={4 * SAT_MAX_STATES}")
+    if det is None:
+        det = spot.translate(
+            formula, "generic", "deterministic", "medium", xargs=f"det-max-states={4 * SAT_MAX_STATES}"
+        )
     # Only a deterministic Büchi automaton is minimised: turning generalized or other acceptance into one Büchi
     # set is a far larger SAT problem (an 8-state automaton with three sets ran for minutes).
     if not spot.is_deterministic(det) or det.num_states() > SAT_MAX_STATES or not det.acc().is_buchi():

@@ -171,16 +171,25 @@ def read_twa(aut: spot.twa_graph, aps: Sequence[str]) -> OmegaAutomaton:
             inf, fin = d.used_inf_fin_sets()
             disjuncts.append((mark_bits(fin), mark_bits(inf)))
         all_marks = 0
-    succ: list[list[list[tuple[int, int]]]] = [
-        [[] for _ in range(alphabet.num_classes)] for _ in range(aut.num_states())
-    ]
-    for src, dst, letters, marks in edges:
-        for c in np.unique(alphabet.letter_class[letters]).tolist():
-            succ[src][c].append((dst, marks | all_marks))
+    # Rows start as one shared empty tuple: a list per (state, class) made the garbage collector scan the
+    # whole heap several times on automata with a few hundred states and letter classes.
+    succ: list[list[tuple[tuple[int, int], ...]]] = [[()] * alphabet.num_classes for _ in range(aut.num_states())]
+    if edges:
+        # The letter classes of every edge at once: (edge, class) pairs, each once.
+        edge_of = np.repeat(np.arange(len(edges)), [len(e[2]) for e in edges])
+        pairs = np.unique(edge_of * alphabet.num_classes + alphabet.letter_class[np.concatenate([e[2] for e in edges])])
+        shared = set()  # (state, class) read by more than one edge
+        for k, c in zip((pairs // alphabet.num_classes).tolist(), (pairs % alphabet.num_classes).tolist(), strict=True):
+            src, dst, _, marks = edges[k]
+            if succ[src][c]:
+                shared.add((src, c))
+            succ[src][c] = succ[src][c] + ((dst, marks | all_marks),)
+        for src, c in shared:
+            succ[src][c] = tuple(sorted(set(succ[src][c])))
     return OmegaAutomaton(
         alphabet=alphabet,
         initial=aut.get_init_state_number(),
-        succ=[[tuple(sorted(set(row))) for row in rows] for rows in succ],
+        succ=succ,
         num_sets=max(num_sets, 1),
         acceptance=tuple(disjuncts),
     )

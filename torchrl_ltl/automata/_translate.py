@@ -1,17 +1,20 @@
 """LTL / Spot automaton -> LDGBA: ask Spot for a few automata, make each limit-deterministic, keep the smallest.
 
 Order of the attempts: Spot's transition-based generalized Büchi automaton with a preference for
-determinism. Deterministic: done, no ε-jumps. Semi-deterministic: ε-jumps straight from its initial states
-(kept when certified good for MDPs) and the subset construction. Otherwise: breakpoint semi-determinisation.
-Then, for formulas, the master-theorem construction (:mod:`._master`) when the best so far is a product of
-trackers; then Spot's deterministic Emerson–Lei and parity automata (an ε-jump per winning disjunct), with
-Spot told to give up determinising beyond the size that could still win. Spot translates at its ``medium``
-level (on Owl's corpus as small as ``high`` in total, and faster). Spot's smallest (nondeterministic)
-generalized Büchi automaton never gave a smaller result on Owl's corpus and costs one more translation, so
-it is not tried. Each result is trimmed and merged; a construction stops early once it is far larger than
-the best so far; the results that may still win get the ε-jump reductions of :mod:`._jumps`. Last, for a
-formula with a small deterministic Büchi automaton, Spot's SAT-based minimiser looks for a smaller one
-(:mod:`._minimal_dba`): it finds language-equivalent states that no bisimulation merges.
+determinism. Deterministic: done, no ε-jumps. Semi-deterministic: the subset construction (and, for an
+automaton given as such, ε-jumps straight from its initial states, kept when certified good for MDPs).
+Otherwise: breakpoint semi-determinisation. Then, for formulas, the master-theorem construction
+(:mod:`._master`) when the best so far is a product of trackers; then Spot's deterministic Emerson–Lei
+automaton (an ε-jump per winning disjunct), with Spot told to give up determinising beyond the size that
+could still win. Spot translates at its ``medium`` level (on Owl's corpus as small as ``high`` in total,
+and faster), each translation once per formula. Spot's smallest (nondeterministic) generalized Büchi
+automaton never gave a smaller result on Owl's corpus and costs one more translation, so it is not tried;
+neither is its deterministic parity automaton (see :func:`_more_candidates`). Each result is trimmed and
+merged; a construction stops early once it is far larger than the best so far; the results that may still
+win get the ε-jump reductions of :mod:`._jumps`, which rest on exact language inclusion between
+deterministic states (:mod:`._inclusion`). Last, for a formula with a small deterministic Büchi automaton,
+Spot's SAT-based minimiser looks for a smaller one (:mod:`._minimal_dba`): it finds language-equivalent
+states that no bisimulation merges.
 """
 
 from __future__ import annotations
@@ -55,8 +58,14 @@ _SHRINK_RANGE = 2
 _MASTER_FROM = 6
 
 
-def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
-    """``(name, build(limit))`` for the constructions that fit the shape of ``aut``, cheapest first."""
+def _constructions(
+    aut: OmegaAutomaton, jumps: bool = True
+) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
+    """``(name, build(limit))`` for the constructions that fit the shape of ``aut``, cheapest first.
+
+    ``jumps``: offer the ε-jumps-from-initial-states construction (it reads back an LDGBA given as an
+    automaton; on the automata Spot translates from Owl's corpus it never gave the smallest result).
+    """
     if not aut.acceptance:
         return
     if all(aut.is_deterministic_state(q) for q in range(aut.num_states)):
@@ -68,7 +77,8 @@ def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | N
     if not aut.is_generalized_buchi:
         return
     if deterministic_part(aut, aut.useful_states().tolist()) is not None:
-        yield "jumps", lambda limit: from_semi_deterministic_jumps(aut, limit)
+        if jumps:
+            yield "jumps", lambda limit: from_semi_deterministic_jumps(aut, limit)
         yield "subset", lambda limit: from_semi_deterministic(aut, limit)
     else:
         yield "breakpoint", lambda limit: from_breakpoint(aut, limit=limit)
@@ -119,7 +129,7 @@ def _best(
 
     def attempts() -> Iterator[tuple[str, Callable[[int | None], ClassTables | None], bool]]:
         for twa in ([given] if given is not None else []) + [tgba]:
-            for name, build in _constructions(read_twa(twa, aps)):
+            for name, build in _constructions(read_twa(twa, aps), jumps=given is not None):
                 yield name, build, twa.acc().is_t()
         if extra is not None and (best is None or best.size() >= _MASTER_FROM):
             yield "master", extra, mark_all
@@ -178,33 +188,37 @@ def _more_candidates(
     budget: Budget | None,
     max_states: Callable[[], int | None],
 ) -> Iterator[spot.twa_graph]:
-    """Spot's deterministic automata to try after the deterministic-preferring TGBA (none if that one is
-    deterministic), each asked for with at most ``max_states()`` states: Spot then gives up determinising
+    """Spot's deterministic Emerson–Lei automaton, to try after the deterministic-preferring TGBA (none if that
+    one is deterministic), asked for with at most ``max_states()`` states: Spot then gives up determinising
     early (the slowest part of its translation) and the result, no longer deterministic, is not used.
+    Spot's deterministic parity automaton is not tried: on Owl's corpus it made 2 of 785 results smaller,
+    by 3 states in all, at one more translation and construction for most formulas.
     """
     if spot.is_deterministic(tgba):
         return
-    for acceptance in ("generic", "parity"):
-        if budget is not None:
-            budget.check()
-        limit = max_states()
-        twa = make(acceptance, "deterministic", xargs=None if limit is None else f"det-max-states={limit}")
-        if not spot.is_deterministic(twa):
-            return  # too large; a parity automaton is never smaller than the generic one
+    if budget is not None:
+        budget.check()
+    limit = max_states()
+    twa = make("generic", "deterministic", xargs=None if limit is None else f"det-max-states={limit}")
+    if spot.is_deterministic(twa):
         yield twa
-        if twa.acc().is_parity()[0]:  # (Büchi and co-Büchi are parity conditions too)
-            return
 
 
 def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
     """The smallest LDGBA our constructions find for an LTL formula."""
-    best = _best(
-        lambda *opts, xargs=None: spot.translate(formula, *opts, "medium", xargs=xargs),
-        aps,
-        budget=budget,
-        extra=lambda limit: from_master_theorem(formula, aps, limit),
-    )
-    smaller = minimal_dba(formula, aps, best.size(), budget)  # has fewer states than best whenever found
+    translated: dict[tuple, spot.twa_graph] = {}
+
+    def make(*opts: str, xargs: str | None = None) -> spot.twa_graph:
+        if (opts, xargs) not in translated:
+            translated[opts, xargs] = spot.translate(formula, *opts, "medium", xargs=xargs)
+        return translated[opts, xargs]
+
+    best = _best(make, aps, budget=budget, extra=lambda limit: from_master_theorem(formula, aps, limit))
+    # Spot's deterministic Emerson–Lei automaton, if a candidate already asked for it (a bound on its size
+    # changes only whether Spot gives up, not the automaton it gives).
+    known = [a for (opts, _), a in translated.items() if opts == ("generic", "deterministic")]
+    det = next((a for a in known if spot.is_deterministic(a)), None)
+    smaller = minimal_dba(formula, aps, best.size(), budget, det=det)  # fewer states than best whenever found
     return best if smaller is None else smaller
 
 
