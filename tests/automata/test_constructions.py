@@ -87,3 +87,23 @@ def test_every_construction_on_random_formulas(chunk, check, structure, gfm):
     for formula in FORMULAS[chunk::4]:
         seen |= check_all(formula, check, structure, gfm)
     assert {"deterministic", "emerson-lei", "subset", "breakpoint"} <= seen
+
+
+def test_emerson_lei_simple_components_join_the_deterministic_part(structure):
+    import spot
+
+    from torchrl_ltl.automata._semidet import from_deterministic_emerson_lei
+    from torchrl_ltl.automata._spot import read_twa
+    from torchrl_ltl.automata._tables import reduce_tables
+
+    # Spot's deterministic (Rabin) automaton of this formula has a component where only ``Inf`` can hold
+    # (after ``a``: ``GF b``): its state is deterministic as it is, not an initial-part state plus a copy.
+    formula = "(a & GFb) | (!a & FGc)"
+    twa = spot.translate(formula, "generic", "deterministic")
+    assert spot.is_deterministic(twa) and not twa.acc().is_generalized_buchi()
+    tables = reduce_tables(from_deterministic_emerson_lei(read_twa(twa, ("a", "b", "c"))))
+    assert tables.det[tables.delta[tables.initial]].any()  # the first letter a leads straight into it
+    assert not tables.eps[tables.initial] and sum(map(len, tables.eps)) == 1  # one jump: into the FG c copy
+    aut = LDGBA._from_class_tables(tables, formula=formula)
+    structure(aut)
+    assert spot.are_equivalent(aut.to_spot(), spot.formula(formula))

@@ -15,10 +15,11 @@ import numpy as np
 from ._gfm import direct_simulation_tables
 from ._tables import ClassTables
 
-__all__ = ["INCLUSION_MAX_STATES", "det_part_inclusion", "language_inclusion_tables"]
+__all__ = ["INCLUSION_MAX_EDGES", "det_part_inclusion", "language_inclusion_tables"]
 
-#: The product has ``n²`` states: above this many deterministic states only direct simulation is used.
-INCLUSION_MAX_STATES = 80
+#: The product of ``n`` deterministic states over ``C`` letter classes has ``n² C`` edges: beyond this many only
+#: direct simulation is used.
+INCLUSION_MAX_EDGES = 400_000
 
 
 def _can_reach(succ: np.ndarray, allowed: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -80,8 +81,8 @@ def language_inclusion_tables(delta: np.ndarray, marks: np.ndarray, num_sets: in
 def det_part_inclusion(t: ClassTables) -> np.ndarray:
     """``incl[d, e]``: ``L(d) ⊆ L(e)`` for deterministic-part states of ``t`` (False outside that part).
 
-    Decided exactly for deterministic parts of up to :data:`INCLUSION_MAX_STATES` states; for larger ones,
-    shown by direct simulation.
+    Decided exactly when the product has at most :data:`INCLUSION_MAX_EDGES` edges; beyond, shown by direct
+    simulation.
     """
     key = (t.delta.tobytes(), t.marks.tobytes(), t.det.tobytes(), t.delta.shape, t.num_sets)
     if key not in _MEMO:
@@ -104,7 +105,7 @@ def _det_part_inclusion(t: ClassTables) -> np.ndarray:
     index = np.full(n, -1, np.int64)
     index[part] = np.arange(part.size)
     incl = np.zeros((n, n), bool)
-    if part.size <= INCLUSION_MAX_STATES:
+    if part.size**2 * t.alphabet.num_classes <= INCLUSION_MAX_EDGES:
         incl[np.ix_(part, part)] = language_inclusion_tables(index[t.delta[part]], t.marks[part], t.num_sets)
     else:
         incl[np.ix_(part, part)] = direct_simulation_tables(

@@ -14,7 +14,7 @@ from collections.abc import Hashable
 import numpy as np
 
 from ._gfm import direct_simulation_tables
-from ._inclusion import INCLUSION_MAX_STATES, language_inclusion_tables
+from ._inclusion import INCLUSION_MAX_EDGES, language_inclusion_tables
 from ._omega import OmegaAutomaton
 from ._tables import SINK, ClassTables, TooLarge, grow
 
@@ -107,7 +107,7 @@ def _det_simulation(aut: OmegaAutomaton, states: list[int], useful: list[bool]) 
             if row and useful[row[0][0]]:
                 delta[i, c] = index[row[0][0]]
                 marks[i, c] = row[0][1]
-    if n + 1 <= INCLUSION_MAX_STATES:
+    if (n + 1) ** 2 * aut.alphabet.num_classes <= INCLUSION_MAX_EDGES:
         inf = aut.inf_sets
         num_sets = max(1, inf.bit_count())
         remapped = np.vectorize(lambda m: _remap_marks(int(m), inf, num_sets), otypes=[np.int64])(marks)

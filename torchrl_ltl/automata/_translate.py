@@ -1,8 +1,8 @@
 """LTL / Spot automaton -> LDGBA: ask Spot for a few automata, make each limit-deterministic, keep the smallest.
 
 Order of the attempts: Spot's transition-based generalized Büchi automaton with a preference for
-determinism. Deterministic: done, no ε-jumps. Semi-deterministic: the subset construction (and, for an
-automaton given as such, ε-jumps straight from its initial states, kept when certified good for MDPs).
+determinism. Deterministic: done, no ε-jumps. Semi-deterministic: ε-jumps straight from its initial states
+(kept when certified good for MDPs) and the subset construction.
 Otherwise: breakpoint semi-determinisation. Then, for formulas, the master-theorem construction
 (:mod:`._master`) when the best so far is a product of trackers; then Spot's deterministic Emerson–Lei
 automaton (an ε-jump per winning disjunct), with Spot told to give up determinising beyond the size that
@@ -58,13 +58,12 @@ _SHRINK_RANGE = 2
 _MASTER_FROM = 6
 
 
-def _constructions(
-    aut: OmegaAutomaton, jumps: bool = True
-) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
+def _constructions(aut: OmegaAutomaton) -> Iterator[tuple[str, Callable[[int | None], ClassTables | None]]]:
     """``(name, build(limit))`` for the constructions that fit the shape of ``aut``, cheapest first.
 
-    ``jumps``: offer the ε-jumps-from-initial-states construction (it reads back an LDGBA given as an
-    automaton; on the automata Spot translates from Owl's corpus it never gave the smallest result).
+    The ε-jumps-from-initial-states construction comes before the subset construction even where it is not
+    the smallest in the end (on Owl's corpus, never for a formula): its result bounds the subset construction,
+    which otherwise explores hundreds of subsets on ``FGa | FGb | ... | FGi``.
     """
     if not aut.acceptance:
         return
@@ -77,8 +76,7 @@ def _constructions(
     if not aut.is_generalized_buchi:
         return
     if deterministic_part(aut, aut.useful_states().tolist()) is not None:
-        if jumps:
-            yield "jumps", lambda limit: from_semi_deterministic_jumps(aut, limit)
+        yield "jumps", lambda limit: from_semi_deterministic_jumps(aut, limit)
         yield "subset", lambda limit: from_semi_deterministic(aut, limit)
     else:
         yield "breakpoint", lambda limit: from_breakpoint(aut, limit=limit)
@@ -129,7 +127,7 @@ def _best(
 
     def attempts() -> Iterator[tuple[str, Callable[[int | None], ClassTables | None], bool]]:
         for twa in ([given] if given is not None else []) + [tgba]:
-            for name, build in _constructions(read_twa(twa, aps), jumps=given is not None):
+            for name, build in _constructions(read_twa(twa, aps)):
                 yield name, build, twa.acc().is_t()
         if extra is not None and (best is None or best.size() >= _MASTER_FROM):
             yield "master", extra, mark_all
