@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,6 +36,7 @@ class ClassTables:
     det: np.ndarray
     initial: int
     num_sets: int
+    _sink_memo: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def num_states(self) -> int:
@@ -46,10 +47,16 @@ class ClassTables:
         return self.num_states - int(self.sink() is not None)
 
     def sink(self) -> int | None:
-        loops = (self.delta == np.arange(self.num_states)[:, None]).all(1) & (self.marks == 0).all(1)
-        loops &= np.array([not e for e in self.eps], bool)
-        ids = np.flatnonzero(loops)
-        return int(ids[0]) if ids.size else None
+        # Asked for many times per result; the tables are replaced, not changed in place, once built.
+        # The memo holds the arrays it was computed from, and is used only while they are still the same objects.
+        memo = self._sink_memo
+        if memo is None or memo[0] is not self.delta or memo[1] is not self.marks or memo[2] != self.eps:
+            loops = (self.delta == np.arange(self.num_states)[:, None]).all(1) & (self.marks == 0).all(1)
+            loops &= np.array([not e for e in self.eps], bool)
+            ids = np.flatnonzero(loops)
+            sink = int(ids[0]) if ids.size else None
+            memo = self._sink_memo = (self.delta, self.marks, [list(e) for e in self.eps], sink)
+        return memo[3]
 
 
 def grow(alphabet: Alphabet, num_sets: int, initial: Hashable, expand: Expand, limit: int | None = None) -> ClassTables:
