@@ -12,7 +12,6 @@ from ..errors import ConfigError
 from ._row_state import RowStateMixin
 from ._sampling import WorldSampler
 from .plpomdp import PLPOMDP
-from .row_reset import reset_done_rows
 
 __all__ = ["PLPOMDPEnv"]
 
@@ -271,11 +270,6 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
             "truncated": done.clone(),  # max_steps >= 1: a fresh row is never out of time
         }
         return TensorDict._new_unsafe(source, batch_size=shape, device=device, nested=False)
-
-    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Resets the rows of ``tensordict`` whose ``"done"`` is True, those rows only (see :class:`RowResetEnv`)."""
-        out = reset_done_rows(self, tensordict, self._reset_rows)
-        return super().maybe_reset(tensordict) if out is None else out
 
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "PLPOMDPEnv")

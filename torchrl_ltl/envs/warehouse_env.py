@@ -12,7 +12,6 @@ from ..errors import ConfigError, ShapeError
 from ._row_state import RowStateMixin
 from ._sampling import CategoricalTable
 from ._warehouse_rules import BOX_STATUSES, box_step, resolve_moves
-from .row_reset import reset_done_rows
 from .warehouse import WAREHOUSE_MAX_STEPS, Warehouse
 
 __all__ = ["WarehouseEnv"]
@@ -341,11 +340,6 @@ class WarehouseEnv(RowStateMixin, EnvBase):
             "truncated": done.clone(),  # max_steps >= 1: a fresh row is never out of time
         }
         return TensorDict._new_unsafe(source, batch_size=shape, device=device, nested=False)
-
-    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Resets the rows of ``tensordict`` whose ``"done"`` is True, those rows only (see :class:`RowResetEnv`)."""
-        out = reset_done_rows(self, tensordict, self._reset_rows)
-        return super().maybe_reset(tensordict) if out is None else out
 
     def _set_seed(self, seed: int | None) -> None:
         check_seed(seed, "WarehouseEnv")
