@@ -51,9 +51,9 @@ def belief_yardstick(
     state) and tracks the exact belief over world states; it acts on QMDP, the fully observable ``Q*``
     averaged over the belief. Its mean return is one a partially observing agent reaches (up to Monte
     Carlo error), so ``return / yardstick`` tells how far a learner is from the achievable where the
-    ratio to the fully observable oracle cannot (no partially observing agent reaches that). The
-    point-based bound of ``benchmarks/pomdp_yardstick.py`` is at most a few percent higher on the
-    office and grid maps and takes minutes; this takes seconds. Same reward, discount and episodes as the
+    ratio to the fully observable oracle cannot (no partially observing agent reaches that). On the
+    office and grid maps the best of the bound policies of ``benchmarks/pomdp_yardstick.py`` (fast
+    informed bound, point-based; minutes) scores within 1 % of it; this takes seconds. Same reward, discount and episodes as the
     run's evaluation when given its ``seed``.
 
     Args:
