@@ -53,8 +53,8 @@ def belief_yardstick(
     Carlo error), so ``return / yardstick`` tells how far a learner is from the achievable where the
     ratio to the fully observable oracle cannot (no partially observing agent reaches that). On the
     office and grid maps the best of the bound policies of ``benchmarks/pomdp_yardstick.py`` (fast
-    informed bound, point-based; minutes) scores within 1 % of it; this takes seconds. Same reward, discount and episodes as the
-    run's evaluation when given its ``seed``.
+    informed bound, point-based; minutes) scores within 1 % of it; this takes seconds. Same reward,
+    discount and episodes as the run's evaluation when given its ``seed``.
 
     Args:
         model: the world.
