@@ -58,15 +58,35 @@ def stack_step(library: ModuleType, world: str, batch: int, random_actions: bool
         history_size=HISTORY,
         seed=0,
     )
-    actions = _actions(env.action_spec.space.n, batch, torch.Generator().manual_seed(1), random_actions)
+    return stepper(env, random_actions)
+
+
+def stepper(env, random_actions: bool, actor=None) -> Callable[[], None]:
+    """One ``step_and_maybe_reset`` of ``env``, carried on; the actions fixed, random or ``actor``'s."""
+    actions = _actions(env.action_spec.space.n, env.batch_size[0], torch.Generator().manual_seed(1), random_actions)
     carry = env.reset()
 
     def step() -> None:
         nonlocal carry
-        carry["action"] = actions()
+        if actor is None:
+            carry["action"] = actions()
+        else:
+            with torch.no_grad():
+                actor(carry)
         _, carry = env.step_and_maybe_reset(carry)
 
     return step
+
+
+def summarise(times: dict[str, list[float]], steps: int, new: str, old: str) -> tuple[dict, dict, float]:
+    """Steps/s of each (``steps`` per round, median), ``new``'s and ``old``'s ratio to ``times["plain"]`` and
+    ``new``'s speed-up over ``old`` (medians of the per-round ratios)."""
+    rate = {name: steps / statistics.median(t) for name, t in times.items()}
+    ratio = {
+        name: statistics.median(p / t for p, t in zip(times["plain"], times[name], strict=True)) for name in (new, old)
+    }
+    speedup = statistics.median(o / n for o, n in zip(times[old], times[new], strict=True))
+    return rate, ratio, speedup
 
 
 def compare(fns: dict[str, Callable[[], None]], rounds: int, calls: int) -> dict[str, list[float]]:
@@ -108,12 +128,7 @@ def main() -> None:
             "baseline": stack_step(baseline, args.world, args.batch, random_actions),
         }
         times = compare(fns, args.rounds, args.calls)
-        rate = {name: args.batch * args.calls / statistics.median(t) for name, t in times.items()}
-        ratio = {
-            name: statistics.median(p / t for p, t in zip(times["plain"], times[name], strict=True))
-            for name in ("this", "baseline")
-        }
-        speedup = statistics.median(b / t for b, t in zip(times["baseline"], times["this"], strict=True))
+        rate, ratio, speedup = summarise(times, args.batch * args.calls, "this", "baseline")
         rows.append((WORKLOADS[random_actions], rate, ratio, speedup))
     print(f"\nthis: {here}\nbaseline: {args.baseline}")
     print(f"paper_gridworld({args.world!r}), batch {args.batch}, {args.rounds} rounds of {args.calls} steps each")

@@ -20,11 +20,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 
 import torch
-from env_throughput import HISTORY, MAX_STEPS, WINDOW, WORKLOADS, _actions, _load, plain_product_loop
-from env_throughput_ab import compare
+from env_throughput import HISTORY, MAX_STEPS, WINDOW, WORKLOADS, _load, plain_product_loop
+from env_throughput_ab import compare, stepper, summarise
 
 from torchrl_ltl.automata import authors_automaton
 from torchrl_ltl.envs import RowResetEnv, make_product_env, paper_gridworld
@@ -42,22 +41,6 @@ def stack(model, batch: int, window_of: str) -> RowResetEnv:
         window_of=window_of,
         seed=0,
     )
-
-
-def stepper(env: RowResetEnv, random_actions: bool, actor=None):
-    actions = _actions(env.action_spec.space.n, env.batch_size[0], torch.Generator().manual_seed(1), random_actions)
-    carry = env.reset()
-
-    def step() -> None:
-        nonlocal carry
-        if actor is None:
-            carry["action"] = actions()
-        else:
-            with torch.no_grad():
-                actor(carry)
-        _, carry = env.step_and_maybe_reset(carry)
-
-    return step
 
 
 def actor_of(env: RowResetEnv, model, window_of: str):
@@ -88,12 +71,7 @@ def main() -> None:
             "ids": stepper(envs["observation_index"], random_actions, actors["observation_index"]),
         }
         times = compare(fns, args.rounds, args.calls)
-        rate = {name: args.batch * args.calls / statistics.median(t) for name, t in times.items()}
-        ratio = {
-            name: statistics.median(p / t for p, t in zip(times["plain"], times[name], strict=True))
-            for name in ("features", "ids")
-        }
-        gain = statistics.median(f / i for f, i in zip(times["features"], times["ids"], strict=True))
+        rate, ratio, gain = summarise(times, args.batch * args.calls, "ids", "features")
         rows.append(("greedy actor" if args.actor else WORKLOADS[random_actions], rate, ratio, gain))
     print(f"\npaper_gridworld({args.world!r}), batch {args.batch}, {args.rounds} rounds of {args.calls} steps each")
     print(f"torch threads = {args.threads}; load average {_load(load_before)} before, {_load(os.getloadavg())} after\n")
