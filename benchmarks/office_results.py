@@ -65,7 +65,8 @@ def compare(run_dir: Path, episodes: int) -> dict:
     exact = oracle.expected(steps)
     if not (run_dir / "model.pt").is_file():  # metrics only (e.g. results/office): the run's own evaluation
         return {"metrics": metrics, "exact": exact, "same": None, "discounted": None}
-    env = make_task_env(cfg.env, model, ldgba, num_envs=episodes, max_steps=steps, seed=cfg.eval.seed)
+    env = make_task_env(cfg.env, model, ldgba, num_envs=episodes, max_steps=steps, seed=cfg.eval.seed,
+                        memory=cfg.network.memory())  # fmt: skip
     actor = make_q_actor(str(cfg.network.kind), env, **cfg.network.sizes())
     actor.load_state_dict(torch.load(run_dir / "model.pt", weights_only=False)["actor"])
     policies = {"learned": actor, "oracle": oracle.policy()}

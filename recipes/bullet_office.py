@@ -182,7 +182,8 @@ def run(cfg: DictConfig) -> dict:
     run_cfg = training_config(cfg)
     model, setting, ldgba = task_world(run_cfg.env)
     # The training env of the run, one row: the source of the transforms and of the actor's specs.
-    tabular_env = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=setting.max_steps, seed=cfg.seed)
+    tabular_env = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=setting.max_steps, seed=cfg.seed,
+                                memory=run_cfg.network.memory())  # fmt: skip
     policy = make_policy(cfg, run_cfg, tabular_env, model, ldgba)
     # The PyBullet office behind a copy of the training env's transforms (product, window, history).
     bullet = OfficeBulletEnv(str(run_cfg.env.observation_setting), start=setting.start, success=cfg.success,

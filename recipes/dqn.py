@@ -74,11 +74,15 @@ def train(cfg: DictConfig) -> dict:
     # Envs: the collector's (with the episode return for the training curve), built where they are stepped
     # (this process, or each worker with its share of the envs and its own seed), and one for evaluation.
     # Each keeps its own window / history state, so they are never shared.
+    # A recurrent network's memory state travels in the envs' tensordicts (network.memory()).
+    memory = config.network.memory()
+
     def make_env(num_envs: int, seed: int, world=model, task=ldgba, steps=max_steps):
         return make_task_env(config.env, world, task, num_envs=num_envs, max_steps=steps, seed=seed,
-                             device=config.device)  # fmt: skip
+                             device=config.device, memory=memory)  # fmt: skip
 
-    train_envs = EnvFactory(partial(make_task_env, config.env, model, ldgba, max_steps=max_steps, device=config.device),
+    train_envs = EnvFactory(partial(make_task_env, config.env, model, ldgba, max_steps=max_steps, device=config.device,
+                                    memory=memory),
                             num_envs=config.env.num_envs, seed=config.seed, episode_return="reward")  # fmt: skip
     train_env = train_envs()  # the networks' shapes; the sync collector steps it
     eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed, steps=eval_steps)
@@ -114,7 +118,8 @@ def train(cfg: DictConfig) -> dict:
         shaping = make_automaton_shaping(model, ldgba, scale=config.loss.shaping, gamma=config.loss.gamma,
                                          reward_mode=str(config.env.reward_mode))  # fmt: skip
     buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma,
-                                       device=config.device, shaping=shaping)  # fmt: skip
+                                       device=config.device, shaping=shaping,
+                                       sequence_length=config.sequence_length())  # fmt: skip
     learner = DQNLearner(actor, config.loss, config.optim)
     collector = make_collector(train_envs, TensorDictSequential(actor, egreedy), config.collector, device=config.device,
                                env=train_env)  # fmt: skip

@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 import torch
-from torchrl.envs import Compose
+from torchrl.envs import Compose, InitTracker
 
 from ..automata import LDGBA, LabelProjection
 from ..defaults import (
@@ -18,6 +18,7 @@ from ..defaults import (
     DEFAULT_WINDOW_OF,
 )
 from ..errors import ConfigError
+from ..modules.recurrent_q_net import memory_primer
 from ..transforms import AutomatonHistory, LabelHistory, LDGBAProduct, ObservationWindow, PartnerMessage, PreviousAction
 from .gridworld import GridWorld
 from .plpomdp import PLPOMDP
@@ -55,10 +56,11 @@ def make_product_env(
     padding: str = "same",
     previous_action: bool = False,
     window_of: str = DEFAULT_WINDOW_OF,
+    memory: tuple[int, int] | None = None,
     seed: int | None = None,
     device: torch.device | str = "cpu",
 ) -> RowResetEnv:
-    """``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct, [PreviousAction], ObservationWindow, <history>))``.
+    """``RowResetEnv(PLPOMDPEnv, Compose(LDGBAProduct, [PreviousAction], ObservationWindow, <history>, [memory]))``.
 
     ``<history>`` is :class:`AutomatonHistory` or :class:`LabelHistory`. The order matters and is fixed here:
     the product first (it writes ``q`` and the ε-step flag the memories read). :class:`RowResetEnv` is a
@@ -87,6 +89,10 @@ def make_product_env(
             each reset writes a window, and replay buffers store two per transition; the features are
             ``model.features[ids]``, which a Q-network looks up
             (``make_q_actor(..., observation_features=model.features)``).
+        memory: ``(memory_layers, memory_hidden)`` of a :class:`~torchrl_ltl.modules.RecurrentQNet` that acts
+            in this env: :class:`~torchrl.envs.InitTracker` (``"is_init"``) and the primer of its state
+            (:func:`~torchrl_ltl.modules.memory_primer`), so that the state travels with each step and restarts
+            at each reset. ``None`` (default): no memory state. With it, auto-resets take TorchRL's path.
         seed: seed of the world's generator.
         device: where the tensors live.
 
@@ -146,6 +152,13 @@ def make_product_env(
         transforms.append(AutomatonHistory(history_size, visited_key=visited_key))
     elif history == "label":
         transforms.append(LabelHistory(history_size))
+    if memory is not None:
+        if not isinstance(memory, (tuple, list)) or len(memory) != 2:
+            raise ConfigError(
+                f"make_product_env: memory={memory!r} must be (memory_layers, memory_hidden), the sizes of the "
+                "RecurrentQNet's memory LSTM, or None."
+            )
+        transforms += [InitTracker(), memory_primer(*memory)]
     base = PLPOMDPEnv(model, num_envs=num_envs, max_steps=max_steps, device=device, seed=seed)
     return RowResetEnv(base, Compose(*transforms))
 

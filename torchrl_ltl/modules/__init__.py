@@ -6,6 +6,8 @@ not yet filled; ``"action_mask"`` bool ``[*B, A + E]``; the networks write ``"ac
 An env whose window holds observation ids (``"observation_index_window"`` long ``[*B, j + 1]``,
 ``make_product_env(..., window_of="observation_index")``) feeds the same networks through
 :class:`FeatureLookup` (``make_q_actor(..., observation_features=model.features)``).
+:class:`RecurrentQNet` also carries a memory across steps in ``"recurrent_state_h"`` / ``"recurrent_state_c"``
+(:data:`MEMORY_KEYS`), restarted where ``"is_init"`` is True.
 Multi-agent envs keep these per agent under ``"agents"`` (plus ``"partner_q_history"``, the message); one
 actor per agent runs on its agent's slice (:func:`make_agent_q_actors`, :class:`AgentwisePolicy`,
 :func:`agent_transitions`).
@@ -14,12 +16,13 @@ actor per agent runs on its agent's slice (:func:`make_agent_q_actors`, :class:`
 from __future__ import annotations
 
 from .baselines import CNNQNet, LSTMQNet, MLPQNet
-from .builders import HISTORY_KEYS, Q_NET_KINDS, make_egreedy_module, make_q_actor, make_q_net
+from .builders import HISTORY_KEYS, HISTORY_READERS, Q_NET_KINDS, make_egreedy_module, make_q_actor, make_q_net
 from .dual_lstm import DualLSTMQNet
 from .feature_lookup import FeatureLookup
 from .history_encoder import HISTORY_ENCODINGS, HistoryEncoder
 from .message_q_net import MessageDualLSTMQNet
 from .multiagent import AgentwisePolicy, agent_transitions, make_agent_q_actors
+from .recurrent_q_net import MEMORY_KEYS, RecurrentQNet, memory_primer
 
 __all__ = [
     "DualLSTMQNet",
@@ -31,6 +34,10 @@ __all__ = [
     "HistoryEncoder",
     "HISTORY_ENCODINGS",
     "HISTORY_KEYS",
+    "HISTORY_READERS",
+    "MEMORY_KEYS",
+    "RecurrentQNet",
+    "memory_primer",
     "Q_NET_KINDS",
     "make_q_net",
     "make_q_actor",

@@ -16,16 +16,22 @@ from ._checks import positive_int
 from .baselines import CNNQNet, LSTMQNet, MLPQNet
 from .dual_lstm import DualLSTMQNet
 from .feature_lookup import FeatureLookup
+from .recurrent_q_net import MEMORY_KEYS, RecurrentQNet
 
-__all__ = ["Q_NET_KINDS", "HISTORY_KEYS", "make_q_net", "make_q_actor", "make_egreedy_module"]
+__all__ = ["Q_NET_KINDS", "HISTORY_KEYS", "HISTORY_READERS", "make_q_net", "make_q_actor", "make_egreedy_module"]
 
 Q_NET_KINDS: dict[str, type[nn.Module]] = {
     "dual_lstm": DualLSTMQNet,
     "lstm": LSTMQNet,
     "cnn": CNNQNet,
     "mlp": MLPQNet,
+    "recurrent": RecurrentQNet,
 }
-"""Network kinds understood by :func:`make_q_net` / :func:`make_q_actor`."""
+"""Network kinds understood by :func:`make_q_actor` (all but ``"recurrent"``, a tensordict module with a memory
+carried across steps, also by :func:`make_q_net`)."""
+
+HISTORY_READERS = ("dual_lstm", "recurrent")
+"""The kinds that read a history beside the observation window."""
 
 HISTORY_KEYS: dict[str, str] = {"q": "q_history", "label": "label_history"}
 """Default tensordict key of each history kind."""
@@ -66,6 +72,11 @@ def make_q_net(
         ('DualLSTMQNet', 'embedding')
     """
     kind = _check_kind(kind)
+    if kind == "recurrent":
+        raise ConfigError(
+            "make_q_net('recurrent'): the recurrent network reads and writes its memory state in the tensordict; "
+            "build it with make_q_actor('recurrent', env)."
+        )
     if kind == "dual_lstm":
         if history_vocab is None:
             raise ConfigError(
@@ -168,7 +179,9 @@ def make_q_actor(
     ``init_random_frames``, which ignores the mask).
 
     Args:
-        kind (str): ``"dual_lstm"``, ``"lstm"``, ``"cnn"`` or ``"mlp"`` (:data:`Q_NET_KINDS`).
+        kind (str): ``"dual_lstm"``, ``"recurrent"`` (:class:`RecurrentQNet`: the env needs ``InitTracker`` and
+            its primer, see :func:`~torchrl_ltl.envs.make_product_env`'s ``memory``), ``"lstm"``, ``"cnn"`` or
+            ``"mlp"`` (:data:`Q_NET_KINDS`).
         env (EnvBase, optional): the (transformed) product env whose specs give the sizes.
 
     Keyword Args:
@@ -210,7 +223,7 @@ def make_q_actor(
     kind = _check_kind(kind)
     if history not in ("auto", "q", "label", None):
         raise ConfigError(f"history must be 'auto', 'q', 'label' or None, got {history!r}.")
-    wants_history = kind == "dual_lstm"
+    wants_history = kind in HISTORY_READERS
     if not wants_history:
         if history not in ("auto", None) or history_key is not None:
             given = f"history={history!r}" if history_key is None else f"history_key={history_key!r}"
@@ -218,7 +231,7 @@ def make_q_actor(
                 f"{given} given, but {kind!r} reads only the observation window; use kind='dual_lstm' or history=None."
             )
     elif history is None:
-        raise ConfigError("kind='dual_lstm' needs a history: pass history='q', 'label' or 'auto' (from the env).")
+        raise ConfigError(f"kind={kind!r} needs a history: pass history='q', 'label' or 'auto' (from the env).")
 
     if observation_features is not None:
         if not isinstance(observation_features, torch.Tensor) or observation_features.dim() != 2:
@@ -294,6 +307,33 @@ def make_q_actor(
                 raise ConfigError("history='auto' needs an env; without one pass history='q' or 'label'.")
             history_key = HISTORY_KEYS[history]
         in_keys.append(history_key)
+    if kind == "recurrent":
+        if history_vocab is None:
+            raise ConfigError(
+                "make_q_actor('recurrent'): history_vocab is required: ldgba.num_states for a q history, "
+                "2 ** len(aps) for a label history."
+            )
+        if env is not None:
+            present = env.full_observation_spec_unbatched.keys()
+            missing = [key for key in ("is_init", *MEMORY_KEYS) if key not in present]
+            if missing:
+                raise ConfigError(
+                    f"kind='recurrent' carries its memory in the env's tensordicts, but the env has no {missing}: "
+                    "build it with make_product_env(..., memory=(memory_layers, memory_hidden)) (InitTracker and "
+                    "the primer)."
+                )
+        module = RecurrentQNet(
+            feature_dim,
+            num_actions,
+            history_vocab,
+            in_keys=in_keys,
+            action_value_key=action_value_key,
+            observation_features=observation_features,
+            window_length=window_length,
+            history_length=history_length,
+            **net_kwargs,
+        )
+        return QValueActor(module, spec=action_spec, action_mask_key=action_mask_key, action_value_key=action_value_key)
 
     net = make_q_net(
         kind,

@@ -10,6 +10,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import MultiStepTransform
 
+from ..errors import ConfigError
 from .configs import ExplorationConfig, ReplayConfig
 from .exploration import EpsilonSchedule
 from .shaping import AutomatonShaping
@@ -65,12 +66,19 @@ def make_replay_buffer(
     gamma: float,
     device: torch.device | str = "cpu",
     shaping: AutomatonShaping | None = None,
+    sequence_length: int | None = None,
 ) -> tuple[TensorDictReplayBuffer, Callable[[TensorDictBase], TensorDictBase]]:
     """The replay buffer of ``keys`` and the function that turns a collector batch into what it stores.
 
     One-step transitions are stored flat; n-step returns (TorchRL's :class:`~torchrl.envs.MultiStepTransform`
     on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``. With
     ``shaping`` the automaton state is stored too and the samples are shaped (after the n-step sums).
+
+    With ``sequence_length`` L (a recurrent network) each item is L consecutive steps of one env, cut from
+    the ``[env, time]`` collector batch (whose steps per env L divides), and a sample is
+    ``cfg.batch_size / L`` of them, ``[batch, L]``, for the network's sequence mode; ``cfg.size`` frames hold
+    ``cfg.size / L`` sequences. A sequence may span episodes: ``"is_init"`` restarts the memory, and the
+    memory over the ``"next"`` steps restarts where the root's does (TorchRL's convention for next values).
 
     Examples:
         >>> from tensordict import TensorDict
@@ -82,9 +90,14 @@ def make_replay_buffer(
         (16, ['index', 'x'])
     """
     multi_step = n_steps > 1
+    if sequence_length is not None and multi_step:
+        raise ConfigError(
+            f"make_replay_buffer: n_steps={n_steps} with sequence_length={sequence_length}: use n_steps=1."
+        )
+    per_item = sequence_length or 1
     buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(cfg.size, ndim=2 if multi_step else 1, device=device),
-        batch_size=cfg.batch_size,
+        storage=LazyTensorStorage(max(1, cfg.size // per_item), ndim=2 if multi_step else 1, device=device),
+        batch_size=max(1, cfg.batch_size // per_item),
         transform=MultiStepTransform(n_steps, gamma) if multi_step else None,
     )
     keys = list(keys)
@@ -95,6 +108,21 @@ def make_replay_buffer(
 
     def store(batch: TensorDictBase) -> TensorDictBase:
         selected = batch.select(*keys)
+        if sequence_length is not None:
+            return _sequences(selected, sequence_length)
         return selected if multi_step else selected.reshape(-1)
 
     return buffer, store
+
+
+def _sequences(batch: TensorDictBase, length: int) -> TensorDictBase:
+    """``[env, time]`` -> ``[env * time / length, length]``; the next steps' memory restarts where the root's does."""
+    envs, steps = batch.shape
+    if steps % length:
+        raise ConfigError(
+            f"a collector batch of {steps} steps per env cannot be cut into sequences of {length}; choose a "
+            "buffer.sequence_length that divides collector.frames_per_batch / env.num_envs."
+        )
+    if "is_init" in batch.keys():
+        batch.set(("next", "is_init"), batch.get(("next", "is_init")) | batch.get("is_init"))
+    return batch.reshape(envs * (steps // length), length)

@@ -49,7 +49,7 @@ from ..envs import (
 )
 from ..envs.warehouse import Warehouse
 from ..errors import ConfigError
-from ..modules import Q_NET_KINDS, DualLSTMQNet, MessageDualLSTMQNet
+from ..modules import HISTORY_READERS, Q_NET_KINDS, DualLSTMQNet, MessageDualLSTMQNet, RecurrentQNet
 from ..modules.baselines import CNNQNet, LSTMQNet, MLPQNet
 from ..modules.history_encoder import HISTORY_ENCODINGS
 from ..transforms import EPSILON_MODES
@@ -226,6 +226,19 @@ class DualLSTMConfig:
 
 
 @dataclass
+class RecurrentConfig:
+    """The dual LSTM's reading of each step -> a memory LSTM carried across steps -> MLP -> Q (RecurrentQNet)."""
+
+    step_features: int = knob(default_of(RecurrentQNet, "step_features"), low=1)  # each step's reading
+    memory_hidden: int = knob(default_of(RecurrentQNet, "memory_hidden"), low=1)  # width of the memory LSTM
+    memory_layers: int = knob(default_of(RecurrentQNet, "memory_layers"), low=1)
+    mlp_cells: list[int] = knob(factory=_list_default(RecurrentQNet, "mlp_cells"), low=1)
+    observation_hidden: int = knob(default_of(RecurrentQNet, "observation_hidden"), low=1)
+    history_hidden: int = knob(default_of(RecurrentQNet, "history_hidden"), low=1)
+    history_encoding: HistoryEncoding = HistoryEncoding(default_of(RecurrentQNet, "history_encoding"))
+
+
+@dataclass
 class LSTMConfig:
     """Go-to-goal baseline: LSTM over the window -> MLP -> Q."""
 
@@ -253,8 +266,11 @@ class MLPConfig:
 class NetworkConfig:
     """The Q-network (``network.*``): its kind, and the sizes of each kind in the section of that name."""
 
-    kind: QNetKind = QNetKind.dual_lstm  # dual_lstm (reads a history) | lstm | cnn | mlp (the window only)
+    # dual_lstm (reads a history) | recurrent (dual_lstm's reading of each step, then a memory carried across
+    # steps; learns from sequences, buffer.sequence_length) | lstm | cnn | mlp (the window only)
+    kind: QNetKind = QNetKind.dual_lstm
     dual_lstm: DualLSTMConfig = field(default_factory=DualLSTMConfig)
+    recurrent: RecurrentConfig = field(default_factory=RecurrentConfig)
     lstm: LSTMConfig = field(default_factory=LSTMConfig)
     cnn: CNNConfig = field(default_factory=CNNConfig)
     mlp: MLPConfig = field(default_factory=MLPConfig)
@@ -263,6 +279,12 @@ class NetworkConfig:
         """The keyword arguments of the chosen network."""
         section = getattr(self, self.kind.value)
         return {name: getattr(section, name) for name in section.__dataclass_fields__}
+
+    def memory(self) -> tuple[int, int] | None:
+        """``(memory_layers, memory_hidden)`` of a recurrent network (the env's primer), else None."""
+        if self.kind != "recurrent":
+            return None
+        return self.recurrent.memory_layers, self.recurrent.memory_hidden
 
 
 @dataclass
@@ -335,6 +357,9 @@ class ReplayConfig:
     size: int = knob(500_000, low=1)  # capacity in frames (paper 1e6)
     batch_size: int = knob(256, low=1)  # frames per gradient step (paper 32)
     learning_starts: int = knob(10_000, low=0)  # frames collected before the first update (paper 32)
+    # network.kind=recurrent only: the buffer holds each env's steps in sequences of this many (the batch then has
+    # batch_size / sequence_length of them); null: the steps of one collector batch (frames_per_batch / num_envs)
+    sequence_length: Optional[int] = knob(None, low=1)
 
     def check(self, prefix: str) -> None:
         if self.batch_size > self.size:
@@ -358,6 +383,9 @@ class LossConfig:
     # and entering the rejecting sink costs Φ; the optimal policies stay the task's, and the env, the evaluations and
     # every reported return keep the task's reward. 0: none (the paper)
     shaping: float = knob(0.0, low=0)
+    # network.kind=recurrent only: the first steps of each sampled sequence only warm up the memory (no loss on
+    # them), as R2D2's burn-in; 0: every step is learned from
+    burn_in: int = knob(0, low=0)
 
 
 @dataclass
@@ -469,6 +497,10 @@ class ExperimentConfig:
         "logger.interval_frames", "logger.progress", "logger.mode", "checkpoint", "outputs", "paper_result",
     )  # fmt: skip
 
+    def sequence_length(self) -> int | None:
+        """Steps per replayed sequence (a network with a memory across steps), or None: flat transitions."""
+        return None
+
     def check(self, prefix: str) -> None:
         num_envs = self.env.num_envs  # every recipe's env section has num_envs
         if self.collector.frames_per_batch % num_envs:
@@ -490,7 +522,8 @@ class ExperimentConfig:
             )
 
 
-_FROZEN = ("name", "seed", "device", "env", "network", "buffer.size", "collector.frames_per_batch", "loss.n_steps",
+_FROZEN = ("name", "seed", "device", "env", "network", "buffer.size", "buffer.sequence_length",
+           "collector.frames_per_batch", "loss.n_steps",
            "loss.gamma", "logger.backend", "logger.project")  # fmt: skip
 
 
@@ -506,11 +539,44 @@ class DQNConfig(ExperimentConfig):
 
     def check(self, prefix: str) -> None:
         super().check(prefix)
-        if (self.network.kind == "dual_lstm") != (self.env.history is not None):
+        if (self.network.kind in HISTORY_READERS) != (self.env.history is not None):
             raise ConfigError(
-                f"env.history={self.env.history} with network.kind={self.network.kind}: the dual LSTM reads a "
-                "history (env.history=q or label), the baselines read the observation window only (env.history=null)."
+                f"env.history={self.env.history} with network.kind={self.network.kind}: the dual LSTM and the "
+                "recurrent network read a history (env.history=q or label), the baselines read the observation "
+                "window only (env.history=null)."
             )
+        self._check_sequences()
+
+    def sequence_length(self) -> int | None:
+        """Steps per replayed sequence of a recurrent network (``buffer.sequence_length`` or one batch's), else None."""
+        if self.network.kind != "recurrent":
+            return None
+        return self.buffer.sequence_length or self.collector.frames_per_batch // self.env.num_envs
+
+    def _check_sequences(self) -> None:
+        if self.network.kind != "recurrent":
+            for key, value, idle in (("buffer.sequence_length", self.buffer.sequence_length, None),
+                                     ("loss.burn_in", self.loss.burn_in, 0)):  # fmt: skip
+                if value != idle:
+                    raise ConfigError(
+                        f"{key}={value} with network.kind={self.network.kind}: only the recurrent network learns "
+                        f"from sequences; set network.kind=recurrent or drop {key}."
+                    )
+            return
+        length, steps = self.sequence_length(), self.collector.frames_per_batch // self.env.num_envs
+        problems = [
+            (self.loss.n_steps > 1, f"loss.n_steps={self.loss.n_steps}: n-step returns are summed over the flat "
+             "transitions, not within sequences; use loss.n_steps=1"),
+            (steps % length, f"buffer.sequence_length={length} does not divide the {steps} steps each env makes per "
+             "collector batch (collector.frames_per_batch / env.num_envs)"),
+            (self.buffer.batch_size % length, f"buffer.batch_size={self.buffer.batch_size} is not a multiple of "
+             f"the sequence length {length}"),
+            (self.loss.burn_in >= length, f"loss.burn_in={self.loss.burn_in} leaves no step of the "
+             f"{length}-step sequences to learn from"),
+        ]  # fmt: skip
+        for failed, message in problems:
+            if failed:
+                raise ConfigError(f"network.kind=recurrent: {message}.")
 
 
 @dataclass

@@ -7,7 +7,7 @@ from typing import Any
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.modules import QValueActor
+from torchrl.modules import LSTMModule, QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from .configs import LossConfig, OptimConfig
@@ -24,6 +24,10 @@ class DQNLearner:
         optim: the ``optim.*`` config.
         select: the part of a replay sample this learner reads (one agent's slice in the warehouse);
             the whole sample by default.
+
+    An actor with a memory carried across steps (:class:`~torchrl_ltl.modules.RecurrentQNet`) learns from
+    ``[batch, time]`` sequences, run in TorchRL's recurrent mode; the loss leaves out the first
+    ``loss.burn_in`` steps of each, which only warm up the memory from its stored state.
 
     Examples:
         >>> from tensordict import TensorDict
@@ -47,7 +51,10 @@ class DQNLearner:
         *,
         select: Callable[[TensorDictBase], TensorDictBase] | None = None,
     ) -> None:
-        self.loss = DQNLoss(actor, loss_function=str(loss.loss_function), delay_value=True, double_dqn=loss.double_dqn)
+        self.recurrent = any(isinstance(module, LSTMModule) for module in actor.modules())
+        self.burn_in = loss.burn_in
+        self.loss = DQNLoss(actor, loss_function=str(loss.loss_function), delay_value=True, double_dqn=loss.double_dqn,
+                            reduction="none" if self.recurrent else "mean")  # fmt: skip
         self.loss.make_value_estimator(gamma=loss.gamma)
         if loss.target_update == "hard":
             self.target_updater = HardUpdate(self.loss, value_network_update_interval=loss.hard_update_interval)
@@ -60,7 +67,7 @@ class DQNLearner:
 
     def update(self, sample: TensorDictBase) -> torch.Tensor:
         """One gradient step on ``sample`` (then the target update); returns the detached loss."""
-        loss = self.loss(sample if self.select is None else self.select(sample))["loss"]
+        loss = self.loss_of(sample)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if self.max_grad_norm is not None:
@@ -69,6 +76,14 @@ class DQNLearner:
         self.target_updater.step()
         self.updates += 1
         return loss.detach()
+
+    def loss_of(self, sample: TensorDictBase) -> torch.Tensor:
+        """The scalar loss of ``sample`` (sequences: in recurrent mode, the burn-in steps left out)."""
+        sample = sample if self.select is None else self.select(sample)
+        if not self.recurrent:
+            return self.loss(sample)["loss"]
+        with set_recurrent_mode(True):
+            return self.loss(sample)["loss"][..., self.burn_in :].mean()
 
     def state_dict(self) -> dict[str, Any]:
         """Online and target networks, optimiser, target-update counter and update count."""

@@ -82,9 +82,10 @@ def run_length(config: DQNConfig | WarehouseConfig) -> int:
 
 def make_task_env(
     cfg: EnvConfig, model: PLPOMDP, ldgba: LDGBA, *, num_envs: int, max_steps: int, seed: int,
-    device: torch.device | str = "cpu",
+    device: torch.device | str = "cpu", memory: tuple[int, int] | None = None,
 ) -> TransformedEnv:  # fmt: skip
-    """The product env of ``cfg``: world × automaton, observation window and history."""
+    """The product env of ``cfg``: world × automaton, observation window and history (and, with ``memory``, the
+    state of a recurrent network: ``NetworkConfig.memory()``)."""
     return make_product_env(
         model,
         ldgba,
@@ -99,6 +100,7 @@ def make_task_env(
         max_steps=max_steps,
         previous_action=cfg.previous_action,
         window_of=str(cfg.window_of),
+        memory=memory,
         seed=seed,
         device=device,
     )
