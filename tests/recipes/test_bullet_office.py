@@ -147,3 +147,30 @@ def test_violations_end_episodes_and_are_counted(bullet_recipe, bullet_cfg, monk
     metrics = bullet_recipe.run(cfg)
     assert metrics["cells"] == [5, 6] * 3
     assert (metrics["violations"], metrics["episodes"], metrics["rounds"], metrics["reward"]) == (3, 3, 0, 0.0)
+
+
+def test_a_recurrent_policy_drives_the_robot_with_its_memory(recipe, bullet_recipe, bullet_cfg, tmp_path):
+    from .conftest import SMOKE
+
+    run_dir = tmp_path / "recurrent_run"
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        overrides = [*SMOKE, f"run_dir={run_dir}", "network.kind=recurrent", "network.recurrent.memory_hidden=8"]
+        cfg = compose(config_name="office_task1_1dir", overrides=overrides)
+    recipe.train(cfg)
+    metrics = bullet_recipe.run(bullet_cfg("policy=model", f"run_dir={run_dir}", "steps=4", "animation.actions=0"))
+    assert metrics["moves"] == 4 and metrics["experiment"] == "office_task1_1dir"
+
+    run_cfg = bullet_recipe.training_config(load_config(bullet_cfg("policy=model", f"run_dir={run_dir}"),
+                                                        BulletOfficeConfig))  # fmt: skip
+    model, setting, ldgba = task_world(run_cfg.env)
+    tabular = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=300, seed=0, memory=(1, 8))
+    env = bullet_product_env(tabular, OfficeBulletEnv("one_direction", start=setting.start, render_size=64), seed=0)
+    try:
+        td = env.reset()
+        assert td["recurrent_state_h"].shape == (1, 8) and bool(td["is_init"].all())
+        actor = bullet_recipe.make_policy(load_config(bullet_cfg("policy=model", f"run_dir={run_dir}"),
+                                                      BulletOfficeConfig), run_cfg, tabular, model, ldgba)  # fmt: skip
+        _, td = env.step_and_maybe_reset(actor(td))
+        assert not bool(td["is_init"].any()) and bool(td["recurrent_state_h"].abs().sum() > 0)  # carried on
+    finally:
+        env.close()

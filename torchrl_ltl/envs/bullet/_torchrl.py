@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 from torchrl.data import Unbounded
-from torchrl.envs import GymWrapper, TransformedEnv
+from torchrl.envs import Compose, GymWrapper, TensorDictPrimer, TransformedEnv
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 from ..hold import HoldWrapper
@@ -51,6 +51,10 @@ def bullet_product_env(
     A policy trained on ``tabular_env`` (e.g. from :func:`~torchrl_ltl.envs.make_product_env` on
     :func:`~torchrl_ltl.envs.office_model`) reads exactly the keys it was trained on, one env, unbatched.
     """
-    env = TransformedEnv(as_torchrl_env(bullet), tabular_env.transform.clone())
+    transform = tabular_env.transform.clone()
+    for part in transform.transforms if isinstance(transform, Compose) else [transform]:
+        if isinstance(part, TensorDictPrimer):  # a recurrent network's memory: specs of one unbatched env
+            part.primers = part.primers.reshape(tabular_env.batch_size.numel())[0]
+    env = TransformedEnv(as_torchrl_env(bullet), transform)
     env.set_seed(seed)
     return env
