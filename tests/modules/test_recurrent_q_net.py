@@ -19,12 +19,18 @@ def _office(num_envs: int = 4, memory=(1, 16), max_steps: int = 20):
                             memory=memory, seed=0)  # fmt: skip
 
 
-def test_step_mode_equals_sequence_mode_across_episodes():
+def _rollout(steps: int):
+    """An office env, its untrained recurrent actor and a ``[env, time]`` rollout of it."""
     torch.manual_seed(0)
     env = _office()
     actor = make_q_actor("recurrent", env, memory_hidden=16)
     with torch.no_grad():
-        rollout = env.rollout(60, actor, break_when_any_done=False)
+        return env, actor, env.rollout(steps, actor, break_when_any_done=False)
+
+
+def test_step_mode_equals_sequence_mode_across_episodes():
+    env, actor, rollout = _rollout(60)
+    with torch.no_grad():
         assert int(rollout["is_init"][:, 1:].sum()) > 0  # episodes end inside the sequence (20-move episodes)
         with set_recurrent_mode(True):
             replayed = actor(rollout.clone())
@@ -32,11 +38,7 @@ def test_step_mode_equals_sequence_mode_across_episodes():
 
 
 def test_memory_restarts_at_each_reset_and_carries_otherwise():
-    torch.manual_seed(0)
-    env = _office()
-    actor = make_q_actor("recurrent", env, memory_hidden=16)
-    with torch.no_grad():
-        rollout = env.rollout(40, actor, break_when_any_done=False)
+    env, actor, rollout = _rollout(40)
     state = rollout["recurrent_state_h"]
     init = rollout["is_init"].squeeze(-1)
     assert bool((state[init] == 0).all())  # every first step of an episode starts from zeros
