@@ -136,3 +136,10 @@ def test_recurrent_network(recipe, make_cfg, tmp_path):
     assert metrics["final"]["episodes"] == 4 and 0.0 <= metrics["final"]["ratio_to_oracle"]
     saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
     assert any(key.endswith("lstm.weight_hh_l0") and value.shape == (64, 16) for key, value in saved.items())
+
+
+def test_sink_penalty_changes_the_targets_not_the_reported_returns(recipe, make_cfg):
+    metrics = recipe.train(make_cfg("office_task1_4dir", "loss.sink_penalty=100", "env.max_steps=10"))
+    assert metrics["updates"] == 2 * 2 and metrics["config"]["loss"]["sink_penalty"] == 100.0
+    returns = torch.tensor(metrics["episode_returns"])  # the frontier pays 10s; the penalty is never reported
+    assert len(returns) >= 8 and bool((returns >= 0).all()) and torch.equal(returns % 10, torch.zeros_like(returns))

@@ -46,9 +46,11 @@ from .exploration import EPSILON_SCHEDULES, EpsilonSchedule
 from .learner import DQNLearner, LearnerGroup
 from .loggers import LOGGER_BACKENDS, WANDB_MODES, RunLogger, wandb_credentials_available, wandb_offline
 from .loop import Trainer, TrainResult, describe, flat_scalars
+from .n_step import NStepTermination
 from .run import RunStart, exit_code, report, start_run
 from .seeding import seed_everything
 from .shaping import AutomatonShaping, automaton_potential, make_automaton_shaping
+from .sink_penalty import SinkPenalty
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
 from .worlds import (
@@ -65,6 +67,8 @@ register_configs()
 
 __all__ = [
     "AutomatonShaping",
+    "SinkPenalty",
+    "NStepTermination",
     "automaton_potential",
     "make_automaton_shaping",
     "BEST_POLICY",

@@ -8,12 +8,14 @@ from collections.abc import Callable, Sequence
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs import MultiStepTransform
+from torchrl.envs import Compose, MultiStepTransform
 
 from ..errors import ConfigError
 from .configs import ExplorationConfig, ReplayConfig
 from .exploration import EpsilonSchedule
+from .n_step import TARGET_TERMINATED_KEY, NStepTermination
 from .shaping import AutomatonShaping
+from .sink_penalty import SinkPenalty
 
 __all__ = ["annealing_frames", "make_replay_buffer", "make_schedule", "warn_if_short"]
 
@@ -66,13 +68,16 @@ def make_replay_buffer(
     gamma: float,
     device: torch.device | str = "cpu",
     shaping: AutomatonShaping | None = None,
+    sink_penalty: float = 0.0,
     sequence_length: int | None = None,
 ) -> tuple[TensorDictReplayBuffer, Callable[[TensorDictBase], TensorDictBase]]:
     """The replay buffer of ``keys`` and the function that turns a collector batch into what it stores.
 
     One-step transitions are stored flat; n-step returns (TorchRL's :class:`~torchrl.envs.MultiStepTransform`
-    on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``. With
-    ``shaping`` the automaton state is stored too and the samples are shaped (after the n-step sums).
+    on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``, and a sample
+    whose n steps end in a termination is marked terminated (:class:`NStepTermination`). With
+    ``shaping`` the automaton state is stored too and the samples are shaped (after the n-step sums); with
+    ``sink_penalty`` the samples that enter the rejecting sink pay it (:class:`SinkPenalty`, after those).
 
     With ``sequence_length`` L (a recurrent network) each item is L consecutive steps of one env, cut from
     the ``[env, time]`` collector batch (whose steps per env L divides), and a sample is
@@ -98,16 +103,21 @@ def make_replay_buffer(
     buffer = TensorDictReplayBuffer(
         storage=LazyTensorStorage(max(1, cfg.size // per_item), ndim=2 if multi_step else 1, device=device),
         batch_size=max(1, cfg.batch_size // per_item),
-        transform=MultiStepTransform(n_steps, gamma) if multi_step else None,
+        # The samples whose n steps end in a termination are marked terminated (NStepTermination).
+        transform=Compose(MultiStepTransform(n_steps, gamma), NStepTermination()) if multi_step else None,
     )
     keys = list(keys)
     if shaping is not None:
         automaton = [shaping.q_key] + ([shaping.visited_key] if shaping.num_visited > 1 else [])
         keys += [k for key in automaton for k in (key, ("next", key)) if k not in keys]
         buffer.append_transform(shaping)
+    if sink_penalty:
+        buffer.append_transform(SinkPenalty(sink_penalty, gamma))
 
     def store(batch: TensorDictBase) -> TensorDictBase:
         selected = batch.select(*keys)
+        if multi_step:
+            selected.set(TARGET_TERMINATED_KEY, selected.get(("next", "terminated")).clone())
         if sequence_length is not None:
             return _sequences(selected, sequence_length)
         return selected if multi_step else selected.reshape(-1)

@@ -383,6 +383,11 @@ class LossConfig:
     # and entering the rejecting sink costs Φ; the optimal policies stay the task's, and the env, the evaluations and
     # every reported return keep the task's reward. 0: none (the paper)
     shaping: float = knob(0.0, low=0)
+    # subtracted from the learner's reward on entering the rejecting sink (SinkPenalty, after the n-step sums): the
+    # loss of every later reward made explicit, so that early greedy policies stop walking into S; not
+    # potential-based (more caution near the sink); the env, the evaluations and every reported return keep the
+    # task's reward. 0: none (the paper)
+    sink_penalty: float = knob(0.0, low=0)
     # network.kind=recurrent only: the first steps of each sampled sequence only warm up the memory (no loss on
     # them), as R2D2's burn-in; 0: every step is learned from
     burn_in: int = knob(0, low=0)
@@ -646,11 +651,12 @@ class WarehouseConfig(ExperimentConfig):
                 f"eval.steps={self.eval.steps}: the warehouse evaluates episodes of env.max_steps={self.env.max_steps} "
                 "moves (the joint oracle's length); set env.max_steps instead."
             )
-        if self.loss.shaping:
-            raise ConfigError(
-                f"loss.shaping={self.loss.shaping}: the warehouse recipe does not shape its agents' rewards; set "
-                "loss.shaping=0."
-            )
+        for key in ("shaping", "sink_penalty"):
+            if getattr(self.loss, key):
+                raise ConfigError(
+                    f"loss.{key}={getattr(self.loss, key)}: the warehouse recipe does not change its agents' "
+                    f"rewards; set loss.{key}=0."
+                )
         if self.eval.yardstick:
             raise ConfigError(
                 "eval.yardstick=true: the warehouse has no belief yardstick (each agent's POMDP depends on its "

@@ -1,0 +1,43 @@
+"""SinkPenalty: sampled transitions into the rejecting sink pay it, discounted to the n-step return's start."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from torchrl_ltl.envs import make_product_env, office_model
+from torchrl_ltl.errors import ConfigError
+from torchrl_ltl.training import ReplayConfig, SinkPenalty, make_replay_buffer
+
+TASK1 = "GF(Print & F(a | c)) & G !S"
+KEYS = ["q", "action", *[("next", k) for k in ("q", "reward", "done", "terminated", "truncated")]]
+
+
+@pytest.mark.parametrize("n_steps", [1, 4])
+def test_samples_into_the_sink_pay_the_penalty(n_steps):
+    # Random moves in the office walk into S often: the buffer holds both kinds of transitions.
+    env = make_product_env(office_model("four_direction", task="task1"), TASK1, num_envs=16, max_steps=40, seed=0)
+    torch.manual_seed(0)
+    rollout = env.rollout(120, break_when_any_done=False)
+    config = ReplayConfig(size=4096, batch_size=512)
+    plain, plain_store = make_replay_buffer(config, keys=KEYS, n_steps=n_steps, gamma=0.9)
+    paying, paying_store = make_replay_buffer(config, keys=KEYS, n_steps=n_steps, gamma=0.9, sink_penalty=50.0)
+    plain.extend(plain_store(rollout))
+    paying.extend(paying_store(rollout))
+    torch.manual_seed(1)
+    a = plain.sample()
+    torch.manual_seed(1)
+    b = paying.sample()
+    ended = a["next", "terminated"].reshape(-1)
+    assert ended.any() and not ended.all()
+    steps = a.get("steps_to_next_obs", torch.ones_like(a["q"])).reshape(-1).to(torch.float32)
+    expected = a["next", "reward"].reshape(-1) - 50.0 * 0.9 ** (steps - 1) * ended
+    torch.testing.assert_close(b["next", "reward"].reshape(-1), expected.to(b["next", "reward"].dtype))
+    if n_steps > 1:  # some sink entries are the last of several steps, discounted
+        assert bool((steps[ended] > 1).any())
+
+
+@pytest.mark.parametrize("penalty", [0, -1.0, True])
+def test_penalty_must_be_positive(penalty):
+    with pytest.raises(ConfigError, match=r"penalty must be a number > 0"):
+        SinkPenalty(penalty, gamma=0.9)
