@@ -165,7 +165,7 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
         if self.max_steps is None:
             truncated = torch.zeros((*shape, 1), dtype=torch.bool, device=device)
         else:
-            truncated = (rows.steps >= self.max_steps).unsqueeze(-1)
+            truncated = rows.steps.ge(self.max_steps).unsqueeze_(-1)
         source = {
             "observation": self._sampler.features.index_select(0, rows.observation),
             "observation_index": rows.observation,
@@ -181,15 +181,16 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
         return TensorDict._new_unsafe(source, batch_size=shape, device=device, nested=False)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        shape = self.batch_size
         action = tensordict.get("action")
-        if action.dtype.is_floating_point or action.dtype == torch.bool or action.shape != self.batch_size:
+        if action.dtype.is_floating_point or action.dtype == torch.bool or action.shape != shape:
             raise ConfigError(
-                f"PLPOMDPEnv: the action must be an integer tensor of shape {list(self.batch_size)} (one action id "
+                f"PLPOMDPEnv: the action must be an integer tensor of shape {list(shape)} (one action id "
                 f"per env), got dtype {action.dtype} and shape {list(action.shape)}."
             )
         if self.validate_actions:
             low, high = torch.aminmax(action)
-            if not ((low >= 0) & (high < self.num_actions)).item():
+            if low.item() < 0 or high.item() >= self.num_actions:
                 bad = action[(action < 0) | (action >= self.num_actions)][:5].tolist()
                 raise ConfigError(
                     f"actions {bad} are out of range: this world has {self.num_actions} actions "
@@ -197,24 +198,29 @@ class PLPOMDPEnv(RowStateMixin, EnvBase):
                 )
         hold = tensordict.get("hold", None)
         if hold is not None:
-            hold = hold.reshape(self.batch_size).bool()
+            if hold.shape != shape:
+                hold = hold.reshape(shape)
+            if hold.dtype != torch.bool:
+                hold = hold.bool()
         partial = tensordict.get("_step", None)
         if partial is not None:
-            partial = ~partial.reshape(self.batch_size)
+            partial = ~partial.reshape(shape)
             hold = partial if hold is None else hold | partial
         rows = self._rows
-        uniform = torch.rand((3, self.batch_size[0]), generator=self._rng, device=self.device)
+        uniform = torch.rand((3, shape[0]), generator=self._rng, device=self.device)
         state, observation, label, reward = self._sampler.step(rows.state, action, uniform)
-        reward = torch.zeros_like(uniform[0]) if reward is None else reward
         steps = rows.steps + 1
         if hold is not None and hold.any():
             state = torch.where(hold, rows.state, state)
             observation = torch.where(hold, rows.observation, observation)
             label = torch.where(hold, rows.label, label)
             steps = torch.where(hold, rows.steps, steps)
-            reward = reward.masked_fill(hold, 0.0)
+            if reward is not None:
+                reward = reward.masked_fill(hold, 0.0)
         rows.state, rows.observation, rows.label, rows.steps = state, observation, label, steps
-        return self._output(reward.unsqueeze(-1))
+        # A world without rewards of its own pays 0: allocated at its final shape, no [N] tensor to reshape.
+        reward = torch.zeros((*shape, 1), device=self.device) if reward is None else reward.unsqueeze(-1)
+        return self._output(reward)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         if kwargs:

@@ -57,12 +57,12 @@ def reset_done_rows(
     done = tensordict.get("done", None)
     if done is None or "_reset" in tensordict.keys():
         return None
-    if not done.any():
+    index = done.reshape(-1).nonzero().squeeze(-1)  # also tells whether any row ended: one op, not two
+    if not index.numel():
         return tensordict
     entries = list(tensordict.items(True, True))
     if not _reset_keys(env).issubset(key for key, _ in entries):
         return None
-    index = done.reshape(-1).nonzero().squeeze(-1)
     merged: dict = {}
     fresh = reset_rows(index, merged)
     every_row = index.numel() == done.numel()

@@ -53,17 +53,19 @@ class _ChangeHistory(TensorDictStateTransform):
         if value.dtype.is_floating_point or value.dtype == torch.bool:
             raise ConfigError(f"{owner}: {self.in_key!r} must be an integer id, got dtype {value.dtype}.")
         history = torch.full((*value.shape, self.size), PAD_ID, dtype=torch.long, device=value.device)
-        history[..., -1] = value if self.ignored is None else value.masked_fill(value == self.ignored, PAD_ID)
+        history.select(-1, -1).copy_(
+            value if self.ignored is None else value.masked_fill(value == self.ignored, PAD_ID)
+        )
         tensordict_reset.set(self.out_key, keep_unreset(tensordict, self.out_key, history))
         return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         history = require(tensordict, self.out_key, type(self).__name__, ROOT_HINT)
         value = self._value(next_tensordict)
-        append = value != history[..., -1]
+        append = value != history.select(-1, -1)
         if self.ignored is not None:
             append &= value != self.ignored
-        shifted = torch.cat([history[..., 1:], value.unsqueeze(-1)], -1)
+        shifted = torch.cat([history.narrow(-1, 1, self.size - 1), value.unsqueeze(-1)], -1)
         next_tensordict.set(self.out_key, torch.where(append.unsqueeze(-1), shifted, history))
         return next_tensordict
 

@@ -420,25 +420,26 @@ class LDGBAProduct(Transform):
             z = z * t.num_visited + require(tensordict, self.visited_key, "LDGBAProduct", ROOT_HINT)
         if t.num_eps and self.epsilon == "random":
             z = self._random_jump(z)
-        row = z * t.num_labels + self._labels(next_tensordict.get(self.label_key))
-        if self.num_eps_actions:
+        row = torch.add(self._labels(next_tensordict.get(self.label_key)), z, alpha=t.num_labels)  # z * L + label
+        num_eps_actions = self.num_eps_actions
+        if num_eps_actions:
             action = tensordict.get(_RAW_ACTION, None)
             if action is None:  # called without the inverse pass (not through TransformedEnv.step)
                 action = tensordict.get(self.action_key)
             jump = action >= self.num_actions
             e = (action - self.num_actions).clamp_(0, t.num_eps - 1)
-            row = torch.where(jump, z * t.num_eps + e + t.jump_offset, row)
+            row = torch.where(jump, e.add_(z, alpha=t.num_eps).add_(t.jump_offset), row)
         else:
             jump = torch.zeros_like(z, dtype=torch.bool)
         flags = _rows(t.flags, row)
         self._write(next_tensordict, _rows(t.next, row))
-        next_tensordict.set(self.accepting_key, flags[..., :1])
+        next_tensordict.set(self.accepting_key, flags.narrow(-1, 0, 1))
         next_tensordict.set(self.epsilon_step_key, jump)
         reward = _rows(t.reward, row)
         previous = next_tensordict.get(self.reward_key, None)
         next_tensordict.set(self.reward_key, reward if previous is None else previous + reward)
         if self._terminates:
-            sink = flags[..., 1:]
+            sink = flags.narrow(-1, 1, 1)
             terminated = next_tensordict.get("terminated", None)
             if terminated is None:  # offline, on a transition stored without done flags
                 terminated = torch.zeros_like(sink)
