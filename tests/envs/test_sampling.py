@@ -42,3 +42,16 @@ def test_frequencies():
     assert counts[PROBS == 0].sum() == 0
     # 6 binomial standard deviations: about 0.006 here.
     assert ((counts / n - PROBS).abs() <= 6 * (PROBS * (1 - PROBS) / n).sqrt() + 1e-9).all()
+
+
+def test_one_row_tables_read_no_row_ids():
+    """A one-row table (an initial distribution) draws without row ids, as it does with row 0 for every draw."""
+    g = torch.Generator().manual_seed(1)
+    wide = torch.rand(1, 100, generator=g, dtype=torch.float64)  # past 64 outcomes: binary search
+    for probs in (torch.tensor([[0.0, 1.0, 0.0]]), PROBS[:1], PROBS[2:], wide / wide.sum()):
+        table = CategoricalTable(probs)
+        u = torch.rand(50, generator=g)
+        reference = torch.tensor([table.support(0)[0][int((torch.tensor(table.support(0)[1]).cumsum(0) <= x).sum())]
+                                  for x in u.tolist()])  # fmt: skip
+        assert torch.equal(table.sample(None, u), reference)
+        assert torch.equal(table.sample(torch.zeros(50, dtype=torch.long), u), reference)

@@ -78,14 +78,21 @@ class CategoricalTable:
         self._search = None if self._search is None else self._search.to(device)
         return self
 
-    def sample(self, rows: torch.Tensor, uniform: torch.Tensor) -> torch.Tensor:
-        """One outcome per entry of ``rows`` (long ``[N]``), driven by ``uniform`` (float ``[N]`` in ``[0, 1)``)."""
+    def sample(self, rows: torch.Tensor | None, uniform: torch.Tensor) -> torch.Tensor:
+        """One outcome per entry of ``rows`` (long ``[N]``), driven by ``uniform`` (float ``[N]`` in ``[0, 1)``).
+
+        A one-row table (an initial distribution) reads no row ids: ``rows`` may be None there.
+        """
+        if self._num_rows == 1:  # every draw reads the one row: compared as it is, no gather by row id
+            if self._search is not None:
+                return self._values.index_select(0, torch.searchsorted(self._search, uniform, right=True))
+            if self._cdf.shape[0] == 0:
+                return self._values.expand(uniform.shape[0]).clone()
+            return self._values.index_select(0, torch.le(self._cdf, uniform).sum(0))
         if self._cdf.shape[0] == 0:
             return self._values.index_select(0, rows)
-        if self._search is not None:
-            return self._values.index_select(0, torch.searchsorted(self._search, uniform, right=True))
         slot = torch.le(self._cdf.index_select(1, rows), uniform).sum(0)
-        return self._values.index_select(0, slot.mul_(self._num_rows).add_(rows))
+        return self._values.index_select(0, torch.add(rows, slot, alpha=self._num_rows))  # slot * R + row
 
 
 class WorldSampler:
@@ -134,7 +141,7 @@ class WorldSampler:
 
     def reset(self, uniform: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(s0, o, label)`` long ``[N]`` each, from ``uniform`` ``[3, N]``."""
-        state = self.initial.sample(torch.zeros_like(uniform[0], dtype=torch.long), uniform[0])
+        state = self.initial.sample(None, uniform[0])
         observation = self.reset_observations.sample(state, uniform[1])
         return state, observation, self.labels.sample(state, uniform[2])
 
@@ -145,9 +152,11 @@ class WorldSampler:
 
         ``reward`` is float ``[N]``, or ``None`` when the model has no reward of its own.
         """
-        rows = state * self.num_actions + action
+        rows = torch.add(action, state, alpha=self.num_actions)  # s * A + a
         next_state = self.transitions.sample(rows, uniform[0])
-        observation_rows = next_state * self.num_actions + action if self.observation_needs_action else next_state
+        observation_rows = (
+            torch.add(action, next_state, alpha=self.num_actions) if self.observation_needs_action else next_state
+        )
         observation = self.observations.sample(observation_rows, uniform[1])
         label = self.labels.sample(next_state, uniform[2])
         reward = None
