@@ -64,12 +64,12 @@ def reset_done_rows(
     if not _reset_keys(env).issubset(key for key, _ in entries):
         return None
     merged: dict = {}
-    fresh = reset_rows(index, merged)
+    fresh = dict(reset_rows(index, merged).items(True, True))
     every_row = index.numel() == done.numel()
     for key, old in entries:
         if not isinstance(old, torch.Tensor):
             continue
-        value = fresh.get(key, None)
+        value = fresh.get(key)
         if value is None:
             if not every_row:
                 tensordict.set(key, old.index_fill(0, index, 0))

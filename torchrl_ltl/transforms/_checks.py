@@ -60,8 +60,10 @@ def keep_unreset(tensordict: TensorDictBase, key: NestedKey, fresh: torch.Tensor
     nested batched envs (whose workers receive only the state keys) right.
     """
     reset = tensordict.get("_reset", None)
+    if reset is None:
+        return fresh
     old = tensordict.get(key, None)
-    if reset is None or old is None:
+    if old is None:
         return fresh
     reset = reset.reshape(tensordict.batch_size)
     return torch.where(reset.reshape(*reset.shape, *([1] * (fresh.dim() - reset.dim()))), fresh, old)
