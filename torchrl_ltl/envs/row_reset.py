@@ -119,6 +119,37 @@ class RowResetEnv(TransformedEnv):
         True
     """
 
+    # TransformedEnv derives its batch size and device from the base env through every transform on each read,
+    # and one step_and_maybe_reset reads them four times (about 7 µs a read measured at batch 4096 on one thread,
+    # a few per cent of a step); here each is derived once per value of the base env's, in the env's cache, which
+    # TorchRL clears whenever the transforms change.
+    @property
+    def batch_size(self) -> torch.Size:
+        return self._derived("batch_size", TransformedEnv.batch_size.fget)
+
+    @batch_size.setter
+    def batch_size(self, value: torch.Size) -> None:
+        TransformedEnv.batch_size.fset(self, value)
+
+    @property
+    def device(self) -> torch.device:
+        return self._derived("device", TransformedEnv.device.fget)
+
+    @device.setter
+    def device(self, value: torch.device) -> None:
+        TransformedEnv.device.fset(self, value)
+
+    def _derived(self, name: str, derive: Callable) -> object:
+        base = self.__dict__.get("_modules", {}).get("base_env")
+        cache = self.__dict__.get("_cache")
+        if base is None or cache is None or self.__dict__["_modules"].get("_transform") is None:
+            return derive(self)  # while TransformedEnv is being built
+        source = base.__dict__.get(f"_{name}")
+        known = cache.get(f"_row_reset_{name}")
+        if known is None or known[0] is not source:
+            known = cache[f"_row_reset_{name}"] = (source, derive(self))
+        return known[1]
+
     def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
         by_rows = self._cache.get("_resets_rows")
         if by_rows is None:  # cached: the env's cache is cleared whenever its transforms change
