@@ -72,17 +72,30 @@ def reset_done_rows(
         value = fresh.get(key)
         if value is None:
             if not every_row:
-                tensordict.set(key, old.index_fill(0, index, 0))
+                _replace(tensordict, key, old.index_fill(0, index, 0))
             continue
         known = merged.get(key)
         if known is not None and known[0] is old and known[1] is value:
-            tensordict.set(key, known[2])
+            _replace(tensordict, key, known[2])
             continue
         if value.dtype != old.dtype:
             value = value.to(old.dtype)
         # Every row reset: the fresh rows are the whole batch, in row order.
-        tensordict.set(key, value.clone() if every_row else old.index_copy(0, index, value))
+        _replace(tensordict, key, value.clone() if every_row else old.index_copy(0, index, value))
     return tensordict
+
+
+def _replace(tensordict: TensorDictBase, key, value: torch.Tensor) -> None:
+    """``tensordict.set(key, value)`` for a ``value`` of the shape, dtype and device of the entry it replaces.
+
+    Root entries skip ``set``'s checks, as TorchRL's own ``step_mdp`` does: they cost about 1.5 µs per entry,
+    some 25 µs of the 300 µs merge of a product stack's rows at batch 4096 (one thread, measured), and cannot
+    fail here (each value is the old entry with some rows replaced, or the env's fresh rows for all of them).
+    """
+    if isinstance(key, str):
+        tensordict._set_str(key, value, validated=True, inplace=False)
+    else:
+        tensordict.set(key, value)
 
 
 def _reset_keys(env: EnvBase) -> frozenset:
