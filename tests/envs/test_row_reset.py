@@ -9,7 +9,7 @@ import pytest
 import torch
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
-from torchrl.envs import Compose, EnvBase, ParallelEnv, SerialEnv, TransformedEnv
+from torchrl.envs import Compose, EnvBase, ParallelEnv, SerialEnv, StepCounter, TransformedEnv
 
 from torchrl_ltl.automata import authors_automaton, product_tables
 from torchrl_ltl.envs import (
@@ -257,6 +257,22 @@ def test_row_resets_need_row_local_transforms():
     reference.append_transform(ObservationWindow(2, out_key="short_window"))
     for a, b in zip(*(_run(e, actions)[1] for e in (env, reference)), strict=True):
         _assert_same(a, b)
+
+
+def test_transformed_base_env_takes_torchrls_reset():
+    """A TransformedEnv as the base env: its own transforms reset too (it has no _reset_rows of its own)."""
+    actions = _actions(row_reset_env(), 12, seed=9)
+
+    def env(kind):
+        inner = TransformedEnv(_world(32, 0), StepCounter(), auto_unwrap=False)
+        return kind(inner, ObservationWindow(WINDOW), auto_unwrap=False)
+
+    fast, slow = env(RowResetEnv), env(TransformedEnv)
+    (_, fast_roots, resets), (_, slow_roots, _) = _run(fast, actions), _run(slow, actions)
+    assert resets > 0
+    for a, b in zip(fast_roots, slow_roots, strict=True):
+        _assert_same(a, b)
+    assert int(fast_roots[-1]["step_count"].max()) <= MAX_STEPS
 
 
 def _warehouse_pair(seed: int) -> tuple[RowResetEnv, TransformedEnv]:

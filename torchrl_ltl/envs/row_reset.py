@@ -158,6 +158,8 @@ class RowResetEnv(TransformedEnv):
         if base is None or cache is None or self.__dict__["_modules"].get("_transform") is None:
             return derive(self)  # while TransformedEnv is being built
         source = base.__dict__.get(f"_{name}")
+        if source is None:  # a base env that derives it too (a TransformedEnv): nothing to key the cache on
+            return derive(self)
         known = cache.get(f"_row_reset_{name}")
         if known is None or known[0] is not source:
             known = cache[f"_row_reset_{name}"] = (source, derive(self))
@@ -166,7 +168,9 @@ class RowResetEnv(TransformedEnv):
     def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
         by_rows = self._cache.get("_resets_rows")
         if by_rows is None:  # cached: the env's cache is cleared whenever its transforms change
-            by_rows = getattr(self.base_env, "_reset_rows", None) is not None and resets_rows(self.transform)
+            # Looked up on the class: a TransformedEnv base would hand over its own base env's _reset_rows
+            # (attribute delegation) and skip its transforms' resets.
+            by_rows = getattr(type(self.base_env), "_reset_rows", None) is not None and resets_rows(self.transform)
             self._cache["_resets_rows"] = by_rows
         if by_rows:
             out = reset_done_rows(self, tensordict, self._reset_rows)
