@@ -57,32 +57,45 @@ def reset_done_rows(
     done = tensordict.get("done", None)
     if done is None or "_reset" in tensordict.keys():
         return None
-    if not done.any():
+    index = done.reshape(-1).nonzero().squeeze(-1)  # also tells whether any row ended: one op, not two
+    if not index.numel():
         return tensordict
     entries = list(tensordict.items(True, True))
     if not _reset_keys(env).issubset(key for key, _ in entries):
         return None
-    index = done.reshape(-1).nonzero().squeeze(-1)
     merged: dict = {}
-    fresh = reset_rows(index, merged)
+    fresh = dict(reset_rows(index, merged).items(True, True))
     every_row = index.numel() == done.numel()
     for key, old in entries:
         if not isinstance(old, torch.Tensor):
             continue
-        value = fresh.get(key, None)
+        value = fresh.get(key)
         if value is None:
             if not every_row:
-                tensordict.set(key, old.index_fill(0, index, 0))
+                _replace(tensordict, key, old.index_fill(0, index, 0))
             continue
         known = merged.get(key)
         if known is not None and known[0] is old and known[1] is value:
-            tensordict.set(key, known[2])
+            _replace(tensordict, key, known[2])
             continue
         if value.dtype != old.dtype:
             value = value.to(old.dtype)
         # Every row reset: the fresh rows are the whole batch, in row order.
-        tensordict.set(key, value.clone() if every_row else old.index_copy(0, index, value))
+        _replace(tensordict, key, value.clone() if every_row else old.index_copy(0, index, value))
     return tensordict
+
+
+def _replace(tensordict: TensorDictBase, key, value: torch.Tensor) -> None:
+    """``tensordict.set(key, value)`` for a ``value`` of the shape, dtype and device of the entry it replaces.
+
+    Root entries skip ``set``'s checks, as TorchRL's own ``step_mdp`` does: they cost about 1.5 µs per entry,
+    some 25 µs of the 300 µs merge of a product stack's rows at batch 4096 (one thread, measured), and cannot
+    fail here (each value is the old entry with some rows replaced, or the env's fresh rows for all of them).
+    """
+    if isinstance(key, str):
+        tensordict._set_str(key, value, validated=True, inplace=False)
+    else:
+        tensordict.set(key, value)
 
 
 def _reset_keys(env: EnvBase) -> frozenset:
@@ -119,10 +132,45 @@ class RowResetEnv(TransformedEnv):
         True
     """
 
+    # TransformedEnv derives its batch size and device from the base env through every transform on each read,
+    # and one step_and_maybe_reset reads them four times (about 7 µs a read measured at batch 4096 on one thread,
+    # a few per cent of a step); here each is derived once per value of the base env's, in the env's cache, which
+    # TorchRL clears whenever the transforms change.
+    @property
+    def batch_size(self) -> torch.Size:
+        return self._derived("batch_size", TransformedEnv.batch_size.fget)
+
+    @batch_size.setter
+    def batch_size(self, value: torch.Size) -> None:
+        TransformedEnv.batch_size.fset(self, value)
+
+    @property
+    def device(self) -> torch.device:
+        return self._derived("device", TransformedEnv.device.fget)
+
+    @device.setter
+    def device(self, value: torch.device) -> None:
+        TransformedEnv.device.fset(self, value)
+
+    def _derived(self, name: str, derive: Callable) -> object:
+        base = self.__dict__.get("_modules", {}).get("base_env")
+        cache = self.__dict__.get("_cache")
+        if base is None or cache is None or self.__dict__["_modules"].get("_transform") is None:
+            return derive(self)  # while TransformedEnv is being built
+        source = base.__dict__.get(f"_{name}")
+        if source is None:  # a base env that derives it too (a TransformedEnv): nothing to key the cache on
+            return derive(self)
+        known = cache.get(f"_row_reset_{name}")
+        if known is None or known[0] is not source:
+            known = cache[f"_row_reset_{name}"] = (source, derive(self))
+        return known[1]
+
     def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
         by_rows = self._cache.get("_resets_rows")
         if by_rows is None:  # cached: the env's cache is cleared whenever its transforms change
-            by_rows = getattr(self.base_env, "_reset_rows", None) is not None and resets_rows(self.transform)
+            # Looked up on the class: a TransformedEnv base would hand over its own base env's _reset_rows
+            # (attribute delegation) and skip its transforms' resets.
+            by_rows = getattr(type(self.base_env), "_reset_rows", None) is not None and resets_rows(self.transform)
             self._cache["_resets_rows"] = by_rows
         if by_rows:
             out = reset_done_rows(self, tensordict, self._reset_rows)
