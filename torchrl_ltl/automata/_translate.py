@@ -12,19 +12,23 @@ automaton never gave a smaller result on Owl's corpus and costs one more transla
 neither is its deterministic parity automaton (see :func:`_more_candidates`). Each result is trimmed and
 merged; a construction stops early once it is far larger than the best so far; the results that may still
 win get the ε-jump reductions of :mod:`._jumps`, which rest on exact language inclusion between
-deterministic states (:mod:`._inclusion`). Last, for a formula with a small deterministic Büchi automaton,
+deterministic states (:mod:`._inclusion`), and jumps wherever Spot shows that an initial-part state
+includes a target's language (:mod:`._included_jumps`, within one allowance of complement states per
+translation; kept when certified). Last, for a formula with a small deterministic Büchi automaton,
 Spot's SAT-based minimiser looks for a smaller one (:mod:`._minimal_dba`): it finds language-equivalent
 states that no bisimulation merges.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator
 
 import spot
 
 from ._budget import Budget
 from ._gfm import gfm_certificate
+from ._included_jumps import Allowance, add_included_jumps
 from ._inclusion import det_part_inclusion
 from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
@@ -87,11 +91,13 @@ def _rank(t: ClassTables) -> tuple[int, int, int]:
     return (t.size(), sum(len(e) for e in t.eps), t.num_sets)
 
 
-def _shrink(t: ClassTables) -> ClassTables:
+def _shrink(t: ClassTables, allowance: Allowance) -> ClassTables:
     """Drop dominated jumps; add covered jumps, merge what became equal and drop again; absorb initial-part
-    states into equivalent jump targets (each step kept if smaller)."""
+    states into equivalent jump targets (each step kept if smaller; a result of :func:`add_included_jumps`
+    only if certified good for MDPs)."""
     best = t
-    for step in (drop_dominated_jumps, add_covered_jumps, absorb_into_jump_targets):
+    included = functools.partial(add_included_jumps, allowance=allowance)
+    for step in (drop_dominated_jumps, add_covered_jumps, included, absorb_into_jump_targets):
         candidate = step(best)
         if candidate is best or (candidate.delta is best.delta and candidate.eps == best.eps):
             continue
@@ -99,7 +105,7 @@ def _shrink(t: ClassTables) -> ClassTables:
         dropped = drop_dominated_jumps(candidate)
         if dropped.eps != candidate.eps:
             candidate = reduce_tables(dropped)
-        if _rank(candidate) < _rank(best):
+        if _rank(candidate) < _rank(best) and (step is not included or _certified(candidate)):
             best = candidate
     return best
 
@@ -167,11 +173,12 @@ def _best(
     # The jump reductions cost more than most constructions: only for the results that may still win.
     # The range is taken before shrinking: a result that shrinks well would otherwise hide one that shrinks better.
     unshrunk = best.size() if best is not None else 0
+    allowance = Allowance()
     for tables in sorted((t for _, t in kept), key=_rank):
         if tables.size() > _SHRINK_RANGE * unshrunk:
             break
         if any(tables.eps):
-            tables = _shrink(tables)
+            tables = _shrink(tables, allowance)
         if _rank(tables) < _rank(best):
             best = tables
     if budget is not None and best is not None:
