@@ -42,11 +42,22 @@ class Allowance:
 MAX_COMPLEMENTED = 12
 
 
+#: The BDD of every letter class, by alphabet: the constructions of one formula share their alphabets.
+_CLASS_BDDS: dict[tuple, list] = {}
+
+
 def _folded(t: ClassTables) -> spot.twa_graph:
     """The tables as one Spot automaton, every ε-jump ``q -> e`` folded into ``q``'s edges (initial state unset)."""
-    printer = GuardPrinter(t.alphabet.aps)
-    class_bdd = [printer.bdd(t.alphabet.letter_class == c) for c in range(t.alphabet.num_classes)]
-    aut = printer.twa
+    key = (t.alphabet.aps, t.alphabet.letter_class.tobytes())
+    if key not in _CLASS_BDDS:
+        if len(_CLASS_BDDS) >= 32:
+            _CLASS_BDDS.pop(next(iter(_CLASS_BDDS)))
+        printer = GuardPrinter(t.alphabet.aps)
+        _CLASS_BDDS[key] = [printer.bdd(t.alphabet.letter_class == c) for c in range(t.alphabet.num_classes)]
+    class_bdd = _CLASS_BDDS[key]
+    aut = spot.make_twa_graph(spot._bdd_dict)
+    for p in t.alphabet.aps:
+        aut.register_ap(p)
     aut.new_states(t.num_states)
     aut.set_generalized_buchi(t.num_sets)
     sink = t.sink()
@@ -63,17 +74,37 @@ def _folded(t: ClassTables) -> spot.twa_graph:
     return aut
 
 
-def _reach(delta: np.ndarray, eps: list[list[int]], sources: np.ndarray) -> np.ndarray:
-    """States reachable from ``sources`` by letters and ε-jumps."""
-    seen = sources.copy()
+def _reach_matrix(t: ClassTables) -> np.ndarray:
+    """``reach[p, q]``: ``q`` can be reached from ``p`` by letters and ε-jumps (``p`` itself included)."""
+    n = t.num_states
+    reach = np.eye(n, dtype=bool)
+    reach[np.repeat(np.arange(n), t.delta.shape[1]), t.delta.ravel()] = True
+    for q, row in enumerate(t.eps):
+        reach[q, row] = True
     while True:
-        nxt = seen.copy()
-        nxt[delta[seen].ravel()] = True
-        for q in np.flatnonzero(seen):
-            nxt[eps[q]] = True
-        if (nxt == seen).all():
-            return seen
-        seen = nxt
+        nxt = (reach.astype(np.uint8) @ reach.astype(np.uint8)) > 0
+        if (nxt == reach).all():
+            return reach
+        reach = nxt
+
+
+def _open_cycle(t: ClassTables, known: list[dict[int, bool]], order: list[int]) -> bool:
+    """Whether a pair ``(q, d)`` left open can be followed, letter by letter, through open pairs forever.
+
+    The least fixpoint misses an inclusion only on such a cycle (the initial part loops while ``d`` reads
+    on) or where ``L(d)`` is covered by several targets at once; the cycles are where it mattered on Owl's
+    corpus, and without one Spot is not asked.
+    """
+    n = t.num_states
+    keep = np.zeros((n, n), bool)
+    for q in np.flatnonzero(~t.det).tolist():
+        keep[q, [d for d in order if d not in known[q]]] = True
+    while keep.any():
+        nxt = keep & keep[t.delta[:, None, :], t.delta[None, :, :]].any(2)
+        if (nxt == keep).all():
+            return True
+        keep = nxt
+    return False
 
 
 def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_checks: int = MAX_CHECKS) -> ClassTables:
@@ -100,19 +131,21 @@ def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_c
         {d: True for d in targets if any(incl[d, e] for e in t.eps[q])} | {d: True for d in t.eps[q]}
         for q in range(t.num_states)
     ]
+    if not _open_cycle(t, known, order):
+        return given
     aut: spot.twa_graph | None = None
+    reach: np.ndarray | None = None
     runs: dict[int, spot.twa_graph] = {}
     checks = 0
     for q in np.flatnonzero(~t.det).tolist():
         known_q = known[q]
         if all(d in known_q for d in order) or checks >= max_checks or allowance.states <= 0:
             continue
-        start = np.zeros(t.num_states, bool)
-        start[q] = True
-        reach = _reach(t.delta, t.eps, start) & t.det
-        if sink is not None:
-            reach[sink] = False
-        if int(reach.sum()) * t.num_sets > MAX_COMPLEMENTED:
+        if reach is None:
+            reach = _reach_matrix(t) & t.det[None, :]
+            if sink is not None:
+                reach[:, sink] = False
+        if int(reach[q].sum()) * t.num_sets > MAX_COMPLEMENTED:
             continue
         if aut is None:
             aut = _folded(t)
