@@ -6,7 +6,7 @@ import pytest
 import spot
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.automata._minimal_dba import SAT_MAX_STATES, minimal_dba
+from torchrl_ltl.automata._minimal_dba import SAT_MAX_STATES, SAT_MIN_RESULT, minimal_dba
 
 # Owl's sizes for these (its corpus): each is a recurrence formula whose translation keeps
 # language-equivalent, non-bisimilar states.
@@ -34,6 +34,9 @@ def test_no_minimisation_outside_its_reach():
     # Nothing smaller than one state.
     assert minimal_dba(spot.formula("GF a"), aps, smaller_than=1) is None
     # Already minimal: a request for fewer states than the minimum finds none.
-    assert minimal_dba(spot.formula("G(Fa | ((b) R (c)))"), aps, smaller_than=2) is None
+    assert minimal_dba(spot.formula("G(Ga | (Fb & G(b | c)))"), aps, smaller_than=4) is None
+    # Small results are not given to the minimiser, even where a smaller automaton exists (4 -> 2 states).
+    assert minimal_dba(spot.formula("G(Fa | ((b) R (c)))"), aps, smaller_than=4) is not None
+    assert minimal_dba(spot.formula("G(Fa | ((b) R (c)))"), aps, smaller_than=SAT_MIN_RESULT - 1) is None
     # Far above what the minimiser starts from: Spot's translation is not even asked for.
     assert minimal_dba(spot.formula("G(Fa | ((b) R (c)))"), aps, smaller_than=2 * SAT_MAX_STATES + 1) is None

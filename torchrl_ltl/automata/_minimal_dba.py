@@ -19,12 +19,15 @@ from ._semidet import from_deterministic
 from ._spot import read_twa
 from ._tables import ClassTables, reduce_tables
 
-__all__ = ["minimal_dba", "SAT_MAX_STATES"]
+__all__ = ["minimal_dba", "SAT_MAX_STATES", "SAT_MIN_RESULT"]
 
 #: Deterministic automata of at most this many states are given to the SAT-based minimiser. On Owl's corpus
 #: those of up to 7 states take at most 0.2 s; proving that an 8-state one (``GF(a & XXXb)``) is minimal ran
 #: for more than 5 s.
 SAT_MAX_STATES = 7
+#: Results with fewer states are not given to the minimiser: on Owl's corpus it made none of the 261 results
+#: of 2 or 3 states smaller (of 14 it made smaller, none had fewer than 4), at 0.7 ms a formula.
+SAT_MIN_RESULT = 4
 
 
 def minimal_dba(
@@ -36,7 +39,8 @@ def minimal_dba(
 ) -> ClassTables | None:
     """A deterministic LDGBA of ``formula`` with fewer than ``smaller_than`` states (sink excluded), or None.
 
-    None when the formula is not of the syntactic recurrence class, when ``smaller_than`` is far above what the
+    None when the formula is not of the syntactic recurrence class, when ``smaller_than`` is below
+    :data:`SAT_MIN_RESULT` or far above what the
     minimiser starts from (more than ``2 * SAT_MAX_STATES``), when Spot's deterministic automaton is not a
     Büchi automaton of at most :data:`SAT_MAX_STATES` states, or when no smaller one exists. ``det``: Spot's
     deterministic automaton of ``formula`` (``"generic", "deterministic"``), when already translated.
@@ -45,7 +49,7 @@ def minimal_dba(
     # it covers every formula of Owl's corpus that the minimiser made smaller.
     # Our result is rarely far above Spot's deterministic automaton, so one far above SAT_MAX_STATES means Spot's
     # is too: its translation (slow on long formulas) is not asked for.
-    if not 1 < smaller_than <= 2 * SAT_MAX_STATES or not formula.is_syntactic_recurrence():
+    if not SAT_MIN_RESULT <= smaller_than <= 2 * SAT_MAX_STATES or not formula.is_syntactic_recurrence():
         return None
     if budget is not None:
         budget.check()
