@@ -43,7 +43,7 @@ MAX_COMPLEMENTED = 12
 
 
 #: The BDD of every letter class, by alphabet: the constructions of one formula share their alphabets.
-_CLASS_BDDS: dict[tuple, list] = {}
+_CLASS_BDDS: dict[tuple, tuple[GuardPrinter, list]] = {}
 
 
 def _folded(t: ClassTables) -> spot.twa_graph:
@@ -53,8 +53,9 @@ def _folded(t: ClassTables) -> spot.twa_graph:
         if len(_CLASS_BDDS) >= 32:
             _CLASS_BDDS.pop(next(iter(_CLASS_BDDS)))
         printer = GuardPrinter(t.alphabet.aps)
-        _CLASS_BDDS[key] = [printer.bdd(t.alphabet.letter_class == c) for c in range(t.alphabet.num_classes)]
-    class_bdd = _CLASS_BDDS[key]
+        # The printer's automaton keeps the propositions registered, hence the BDDs' variables meaning them.
+        _CLASS_BDDS[key] = printer, [printer.bdd(t.alphabet.letter_class == c) for c in range(t.alphabet.num_classes)]
+    class_bdd = _CLASS_BDDS[key][1]
     aut = spot.make_twa_graph(spot._bdd_dict)
     for p in t.alphabet.aps:
         aut.register_ap(p)
@@ -88,25 +89,6 @@ def _reach_matrix(t: ClassTables) -> np.ndarray:
         reach = nxt
 
 
-def _open_cycle(t: ClassTables, known: list[dict[int, bool]], order: list[int]) -> bool:
-    """Whether a pair ``(q, d)`` left open can be followed, letter by letter, through open pairs forever.
-
-    The least fixpoint misses an inclusion only on such a cycle (the initial part loops while ``d`` reads
-    on) or where ``L(d)`` is covered by several targets at once; the cycles are where it mattered on Owl's
-    corpus, and without one Spot is not asked.
-    """
-    n = t.num_states
-    keep = np.zeros((n, n), bool)
-    for q in np.flatnonzero(~t.det).tolist():
-        keep[q, [d for d in order if d not in known[q]]] = True
-    while keep.any():
-        nxt = keep & keep[t.delta[:, None, :], t.delta[None, :, :]].any(2)
-        if (nxt == keep).all():
-            return True
-        keep = nxt
-    return False
-
-
 def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_checks: int = MAX_CHECKS) -> ClassTables:
     """:func:`._jumps.add_covered_jumps`, then a jump ``q -> d`` for every jump target ``d`` with ``L(d) ⊆ L(q)``.
 
@@ -131,8 +113,6 @@ def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_c
         {d: True for d in targets if any(incl[d, e] for e in t.eps[q])} | {d: True for d in t.eps[q]}
         for q in range(t.num_states)
     ]
-    if not _open_cycle(t, known, order):
-        return given
     aut: spot.twa_graph | None = None
     reach: np.ndarray | None = None
     runs: dict[int, spot.twa_graph] = {}
