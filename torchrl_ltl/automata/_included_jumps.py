@@ -20,21 +20,21 @@ from ._inclusion import det_part_inclusion
 from ._jumps import add_covered_jumps
 from ._tables import ClassTables
 
-__all__ = ["add_included_jumps", "MAX_CHECKS", "MAX_COMPLEMENTED", "MAX_COMPLEMENT_STATES", "Allowance"]
+__all__ = ["add_included_jumps", "MAX_CHECKS", "MAX_COMPLEMENTED", "MAX_COMPLEMENT_EDGES", "Allowance"]
 
 #: At most this many (initial-part state, target) pairs are decided per call: each costs a Spot product
 #: (the complement of a state is built once for all its targets).
 MAX_CHECKS = 128
-#: Complements are built until their states add up to this many (per :class:`Allowance`): Spot's time
-#: grows with them, about 40 µs a state.
-MAX_COMPLEMENT_STATES = 6_000
+#: Complements are built until their edges add up to this many (per :class:`Allowance`): Spot's time
+#: grows with them (1 to 4 µs an edge on Owl's corpus).
+MAX_COMPLEMENT_EDGES = 40_000
 
 
 class Allowance:
-    """What is left of :data:`MAX_COMPLEMENT_STATES` for one translation (shared by its calls)."""
+    """What is left of :data:`MAX_COMPLEMENT_EDGES` for one translation (shared by its calls)."""
 
-    def __init__(self, states: int = MAX_COMPLEMENT_STATES) -> None:
-        self.states = states
+    def __init__(self, edges: int = MAX_COMPLEMENT_EDGES) -> None:
+        self.edges = edges
 
 
 #: Spot's complement of a semi-deterministic automaton grows exponentially with its deterministic part
@@ -119,7 +119,7 @@ def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_c
     checks = 0
     for q in np.flatnonzero(~t.det).tolist():
         known_q = known[q]
-        if all(d in known_q for d in order) or checks >= max_checks or allowance.states <= 0:
+        if all(d in known_q for d in order) or checks >= max_checks or allowance.edges <= 0:
             continue
         if reach is None:
             reach = _reach_matrix(t) & t.det[None, :]
@@ -130,8 +130,11 @@ def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_c
         if aut is None:
             aut = _folded(t)
         aut.set_init_state(q)
-        complement = spot.complement_semidet(spot.degeneralize_tba(aut) if t.num_sets > 1 else aut)
-        allowance.states -= complement.num_states()
+        try:
+            complement = spot.complement_semidet(spot.degeneralize_tba(aut) if t.num_sets > 1 else aut)
+        except RuntimeError:  # Spot found the folded automaton not semi-deterministic: no inclusion shown
+            continue
+        allowance.edges -= complement.num_edges()
         for d in order:
             if d in known_q or checks >= max_checks:
                 continue
