@@ -42,23 +42,11 @@ class Allowance:
 MAX_COMPLEMENTED = 12
 
 
-#: The BDD of every letter class, by alphabet: the constructions of one formula share their alphabets.
-_CLASS_BDDS: dict[tuple, tuple[GuardPrinter, list]] = {}
-
-
 def _folded(t: ClassTables) -> spot.twa_graph:
     """The tables as one Spot automaton, every ε-jump ``q -> e`` folded into ``q``'s edges (initial state unset)."""
-    key = (t.alphabet.aps, t.alphabet.letter_class.tobytes())
-    if key not in _CLASS_BDDS:
-        if len(_CLASS_BDDS) >= 32:
-            _CLASS_BDDS.pop(next(iter(_CLASS_BDDS)))
-        printer = GuardPrinter(t.alphabet.aps)
-        # The printer's automaton keeps the propositions registered, hence the BDDs' variables meaning them.
-        _CLASS_BDDS[key] = printer, [printer.bdd(t.alphabet.letter_class == c) for c in range(t.alphabet.num_classes)]
-    class_bdd = _CLASS_BDDS[key][1]
-    aut = spot.make_twa_graph(spot._bdd_dict)
-    for p in t.alphabet.aps:
-        aut.register_ap(p)
+    printer = GuardPrinter(t.alphabet.aps)
+    class_bdd = [printer.bdd(t.alphabet.letter_class == c) for c in range(t.alphabet.num_classes)]
+    aut = printer.twa
     aut.new_states(t.num_states)
     aut.set_generalized_buchi(t.num_sets)
     sink = t.sink()
