@@ -60,3 +60,19 @@ def test_translation_is_not_larger_than_owl_on_persistence_disjunctions():
     for formula, owl in [("(Ga | Gb | FGc | FGd)", 8), ("(Ga | Gb | Gc | FGd | FGe | FGf)", 14)]:
         aut = LDGBA.from_ltl(formula)
         assert aut.num_states - (aut.sink is not None) <= owl, formula
+
+
+def test_a_result_does_not_depend_on_the_translations_before(check):
+    # Spot's BDD variables belong to the automata that registered them: BDDs kept across translations gave
+    # this formula 6 states instead of 4 (Owl's size, and ours when translated first) after Owl's corpus.
+    import json
+    from pathlib import Path
+
+    records = json.loads((Path(__file__).parents[2] / "benchmarks/data/owl-ldgba-sizes.json").read_text())
+    for record in records[:574]:
+        if len(record["formula"]) <= 40:
+            LDGBA.from_ltl(record["formula"])
+    formula = "G(Ga | (Fb & G(b | c)))"
+    aut = LDGBA.from_ltl(formula)
+    assert aut.num_states - (aut.sink is not None) == 4
+    check(formula, aut)

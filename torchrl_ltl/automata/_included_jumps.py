@@ -86,6 +86,16 @@ def add_included_jumps(t: ClassTables, allowance: Allowance | None = None, max_c
     :data:`MAX_COMPLEMENTED` states times acceptance sets are looked at, while ``allowance`` lasts, and at
     most ``max_checks`` pairs left open by the least fixpoint and by transitivity are decided (initial-part
     states in order).
+
+    Examples:
+        >>> import spot
+        >>> from torchrl_ltl.automata._semidet import from_semi_deterministic
+        >>> from torchrl_ltl.automata._spot import read_twa
+        >>> from torchrl_ltl.automata._tables import reduce_tables
+        >>> twa = spot.translate("FG(a | (b M !a))", "GeneralizedBuchi", "deterministic", "medium")
+        >>> t = add_covered_jumps(reduce_tables(from_semi_deterministic(read_twa(twa, ("a", "b")))))
+        >>> sum(map(len, add_included_jumps(t).eps)) > sum(map(len, t.eps))
+        True
     """
     allowance = Allowance() if allowance is None else allowance
     given, t = t, add_covered_jumps(t)
