@@ -33,7 +33,8 @@ def test_office_experiment_runs(recipe, make_cfg, experiment, tmp_path):
     assert (cfg.env.world, cfg.env.observation_setting, cfg.env.task) == ("office", setting, task)
 
     metrics = recipe.train(cfg)
-    assert metrics["frames"] == 256 and metrics["updates"] == 2 * 2
+    # n-step returns hold back the last n - 1 steps of each env's row: 128 stored frames only after the second batch.
+    assert metrics["frames"] == 256 and metrics["updates"] == (2 * 2 if cfg.loss.n_steps == 1 else 2)
     assert metrics["oracle_return"] == pytest.approx(ORACLE[task], abs=0.05)
     final = metrics["final"]
     assert final["episodes"] == 4 and final["steps"] == 300 and 0.0 <= final["ratio_to_oracle"]
