@@ -2,13 +2,15 @@
 
 Usage:
     python benchmarks/dqn_step_cost.py [--config task2_static_q] [--threads 1 2] [--batch-size 256]
-        [--batches 30] [--updates 50] [--baseline dc43e14] [--rounds 3]
+        [--batches 30] [--updates 50] [--baseline dc43e14] [--rounds 3] [override ...]
+    python benchmarks/dqn_step_cost.py --config office_task1_1dir --threads 1 network.kind=recurrent \
+        collector.frames_per_batch=1024 loss.burn_in=4         # the recurrent network, 16-step sequences
 
 Builds the recipe's env, Q-network (the dual LSTM over a window of 5 and a history of 3 on Task 2),
 collector, replay buffer and loss from the experiment config (64 envs, 512 frames per batch, its n-step
 returns and target updates, batches of ``--batch-size``), then times, per thread count, the mean wall time
 of a collector batch (env steps, transforms and the ε-greedy policy) and of one update (sample, loss,
-backward, clipping, Adam, target update) after a warm-up.
+backward, clipping, Adam, target update) after a warm-up. Extra arguments are Hydra overrides of the config.
 
 With ``--baseline <git revision>`` the same measurement of that revision of the project (checked out into a
 temporary worktree, its own benchmark script run there with one thread) alternates with this one's for
@@ -56,14 +58,16 @@ def measure(config: DQNConfig, threads: int, batches: int, updates: int) -> tupl
     model, setting, ldgba = task_world(config.env)
     config.loss.gamma = config.loss.gamma or setting.gamma
     max_steps = config.env.max_steps or setting.max_steps
-    env = make_task_env(config.env, model, ldgba, num_envs=config.env.num_envs, max_steps=max_steps, seed=0)
+    env = make_task_env(config.env, model, ldgba, num_envs=config.env.num_envs, max_steps=max_steps, seed=0,
+                        memory=config.network.memory())  # fmt: skip
     actor = make_q_actor(str(config.network.kind), env, **config.network.sizes())
     policy = TensorDictSequential(actor, make_egreedy_module(actor, eps_init=0.5, eps_end=0.5))
     collector = make_collector(env, policy, config.collector)
     obs_keys = [*actor.in_keys, "action_mask"]
     keys = [*obs_keys, "action", *[("next", k) for k in [*obs_keys, "reward", "done", "terminated", "truncated"]]]
     replay = ReplayConfig(size=100_000, batch_size=config.buffer.batch_size, learning_starts=0)
-    buffer, store = make_replay_buffer(replay, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma)
+    buffer, store = make_replay_buffer(replay, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma,
+                                       sequence_length=config.sequence_length())  # fmt: skip
     learner = DQNLearner(actor, config.loss, config.optim)
     iterator = iter(collector)
     for _ in range(5):  # warm-up, and enough data to sample from
@@ -123,9 +127,12 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=256, help="frames per update (the config's: 512)")
     parser.add_argument("--baseline", default=None, help="a git revision to measure beside this one")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds with --baseline")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of the config (e.g. network.kind=recurrent)")
     args = parser.parse_args()
+    if args.baseline and args.overrides:
+        parser.error("--baseline measures the baseline's own config: drop the overrides")
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose(config_name=args.config, overrides=[f"buffer.batch_size={args.batch_size}"])
+        cfg = compose(config_name=args.config, overrides=[f"buffer.batch_size={args.batch_size}", *args.overrides])
     frames, batch = cfg.collector.frames_per_batch, cfg.buffer.batch_size
     print(f"| threads | collector batch ({frames} frames) | update (batch {batch}) |")
     print("|---|---|---|")
