@@ -20,7 +20,14 @@ env:
   history_size: 3          # k = 3, the paper's Task 2 value ("other settings as in Section 5a")
   max_steps: null          # the paper's 300 steps per episode
   previous_action: true    # each window slot holds its move too: one direction aliases too much without them
+# Learning settings of the grid experiments (grid.yaml), as office_task2_4dir: with them this row went from 0 to
+# 0.18 of the oracle in 1.5 M frames (RESULTS.md, Office).
 collector:
-  total_frames: null       # the paper's 10,000 episodes x 300 steps = 3 M frames
+  total_frames: 1_500_000  # half the paper's 10,000 episodes x 300 steps; ε anneals over the first 300,000
+buffer:
+  batch_size: 512
 loss:
   gamma: null              # the paper's 0.99
+  n_steps: 5
+  target_update: soft
+  tau: 0.005
