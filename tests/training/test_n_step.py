@@ -3,21 +3,15 @@
 from __future__ import annotations
 
 import pytest
-import torch
 
-from torchrl_ltl.envs import make_product_env, office_model
 from torchrl_ltl.training import ReplayConfig, make_replay_buffer
 
-TASK1 = "GF(Print & F(a | c)) & G !S"
 KEYS = ["state", "action", *[("next", k) for k in ("state", "reward", "done", "terminated", "truncated")]]
 
 
 @pytest.mark.parametrize("n_steps", [2, 5])
-def test_windows_that_reach_a_termination_are_terminated(n_steps):
-    # Random moves in the office walk into S often (terminated) and hit the 40-move limit (truncated).
-    env = make_product_env(office_model("four_direction", task="task1"), TASK1, num_envs=16, max_steps=40, seed=0)
-    torch.manual_seed(0)
-    rollout = env.rollout(150, break_when_any_done=False)  # [env, time]
+def test_windows_that_reach_a_termination_are_terminated(n_steps, office_random_rollout):
+    rollout = office_random_rollout  # [env, time]
     buffer, store = make_replay_buffer(ReplayConfig(size=8192, batch_size=64), keys=KEYS, n_steps=n_steps, gamma=0.9)
     buffer.extend(store(rollout.clone()))
     stored = buffer[:]  # [env, time - n + 1] with the sample-time transforms applied

@@ -5,25 +5,20 @@ from __future__ import annotations
 import pytest
 import torch
 
-from torchrl_ltl.envs import make_product_env, office_model
 from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.training import ReplayConfig, SinkPenalty, make_replay_buffer
 
-TASK1 = "GF(Print & F(a | c)) & G !S"
 KEYS = ["q", "action", *[("next", k) for k in ("q", "reward", "done", "terminated", "truncated")]]
 
 
 @pytest.mark.parametrize("n_steps", [1, 4])
-def test_samples_into_the_sink_pay_the_penalty(n_steps):
-    # Random moves in the office walk into S often: the buffer holds both kinds of transitions.
-    env = make_product_env(office_model("four_direction", task="task1"), TASK1, num_envs=16, max_steps=40, seed=0)
-    torch.manual_seed(0)
-    rollout = env.rollout(120, break_when_any_done=False)
+def test_samples_into_the_sink_pay_the_penalty(n_steps, office_random_rollout):
+    rollout = office_random_rollout  # the buffer holds transitions into S and others
     config = ReplayConfig(size=4096, batch_size=512)
     plain, plain_store = make_replay_buffer(config, keys=KEYS, n_steps=n_steps, gamma=0.9)
     paying, paying_store = make_replay_buffer(config, keys=KEYS, n_steps=n_steps, gamma=0.9, sink_penalty=50.0)
-    plain.extend(plain_store(rollout))
-    paying.extend(paying_store(rollout))
+    plain.extend(plain_store(rollout.clone()))
+    paying.extend(paying_store(rollout.clone()))
     torch.manual_seed(1)
     a = plain.sample()
     torch.manual_seed(1)
