@@ -21,7 +21,7 @@ env:
   max_steps: null          # the paper's 300 steps per episode
   previous_action: true    # each window slot holds its move too: one direction aliases too much without them
 # Learning settings of the grid experiments (grid.yaml), as office_task2_4dir: with them this row went from 0 to
-# 0.18 of the oracle in 1.5 M frames (RESULTS.md, Office).
+# 0.18 of the oracle in 1.5 M frames (seed 0; RESULTS.md, Office).
 collector:
   total_frames: 1_500_000  # half the paper's 10,000 episodes x 300 steps; ε anneals over the first 300,000
 buffer:

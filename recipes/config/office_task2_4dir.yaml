@@ -20,8 +20,9 @@ env:
   history: q               # the agent knows the task: automaton-state history
   history_size: 3          # k = 3, the paper's Task 2 value ("other settings as in Section 5a")
   max_steps: null          # the paper's 300 steps per episode
-# Learning settings of the grid experiments (grid.yaml), which take this row from 0.60 of the oracle in 3 M frames
-# (1-step returns, target copies every 250 updates, batches of 256) to 0.95 in 1.5 M (RESULTS.md, Office).
+# Learning settings of the grid experiments (grid.yaml): with them this row went from 0.60 of the oracle in 3 M
+# frames (1-step returns, target copies every 250 updates, batches of 256; seed 0) to 0.95, 0.50 and 0.43 in
+# 1.5 M (seeds 0-2; RESULTS.md, Office).
 collector:
   total_frames: 1_500_000  # half the paper's 10,000 episodes x 300 steps; ε anneals over the first 300,000
 buffer:
