@@ -301,7 +301,13 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         "warehouse config loss.shaping=5",
         lambda: load_config({"loss": {"shaping": 5.0}}, WarehouseConfig),
         ConfigError,
-        r"loss\.shaping=5\.0: the warehouse recipe does not shape",
+        r"loss\.shaping=5\.0: the warehouse recipe does not change its agents' rewards",
+    ),
+    (
+        "warehouse config loss.sink_penalty=5",
+        lambda: load_config({"loss": {"sink_penalty": 5.0}}, WarehouseConfig),
+        ConfigError,
+        r"loss\.sink_penalty=5\.0: the warehouse recipe does not change its agents' rewards",
     ),
     (
         "config loss.shaping=-1",

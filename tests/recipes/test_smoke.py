@@ -106,8 +106,10 @@ def test_final_seed_must_differ_from_the_evaluation_seed(recipe, make_cfg):
 
 
 def test_shaping_changes_the_targets_not_the_reported_returns(recipe, make_cfg):
-    metrics = recipe.train(make_cfg("office_task2_1dir", "loss.shaping=10", "env.max_steps=10"))
-    assert metrics["updates"] == 2 * 2 and metrics["config"]["loss"]["shaping"] == 10.0
+    cfg = make_cfg("office_task2_1dir", "loss.shaping=10", "env.max_steps=10")
+    metrics = recipe.train(cfg)
+    assert metrics["config"]["loss"]["shaping"] == 10.0
+    assert metrics["updates"] == (2 * 2 if cfg.loss.n_steps == 1 else 2)  # n-step returns hold back n - 1 steps
     # Task 2 pays 10 per step of its final loop; shaped rewards (γΦ' - Φ, γ = 0.99) are not multiples of 10.
     returns = torch.tensor(metrics["episode_returns"])
     assert len(returns) >= 8 and torch.equal(returns % 10, torch.zeros_like(returns))
