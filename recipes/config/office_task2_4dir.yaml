@@ -22,7 +22,7 @@ env:
   max_steps: null          # the paper's 300 steps per episode
 # Learning settings of the grid experiments (grid.yaml): with them this row went from 0.60 of the oracle in 3 M
 # frames (1-step returns, target copies every 250 updates, batches of 256; seed 0) to 0.95, 0.50 and 0.43 in
-# 1.5 M (seeds 0-2; RESULTS.md, Office).
+# 1.5 M (seeds 0-2), seeds 1 and 2 to 0.86 and 0.96 when resumed to 3 M (RESULTS.md, Office).
 collector:
   total_frames: 1_500_000  # half the paper's 10,000 episodes x 300 steps; ε anneals over the first 300,000
 buffer:
