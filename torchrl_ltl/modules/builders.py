@@ -78,11 +78,7 @@ def make_q_net(
             "build it with make_q_actor('recurrent', env)."
         )
     if kind == "dual_lstm":
-        if history_vocab is None:
-            raise ConfigError(
-                "make_q_net('dual_lstm'): history_vocab is required: ldgba.num_states for a q history, "
-                "2 ** len(aps) for a label history."
-            )
+        _require_history_vocab("make_q_net", kind, history_vocab)
         return DualLSTMQNet(
             feature_dim,
             num_actions,
@@ -102,6 +98,14 @@ def make_q_net(
     if window_length is None:
         raise ConfigError(f"make_q_net({kind!r}): window_length is required (its input size depends on it).")
     return Q_NET_KINDS[kind](feature_dim, num_actions, window_length=window_length, **net_kwargs)
+
+
+def _require_history_vocab(caller: str, kind: str, history_vocab: int | None) -> None:
+    if history_vocab is None:
+        raise ConfigError(
+            f"{caller}({kind!r}): history_vocab is required: ldgba.num_states for a q history, "
+            "2 ** len(aps) for a label history."
+        )
 
 
 def _merge(name: str, given: int | None, from_env: int | None) -> int | None:
@@ -308,11 +312,7 @@ def make_q_actor(
             history_key = HISTORY_KEYS[history]
         in_keys.append(history_key)
     if kind == "recurrent":
-        if history_vocab is None:
-            raise ConfigError(
-                "make_q_actor('recurrent'): history_vocab is required: ldgba.num_states for a q history, "
-                "2 ** len(aps) for a label history."
-            )
+        _require_history_vocab("make_q_actor", kind, history_vocab)
         if env is not None:
             present = env.full_observation_spec_unbatched.keys()
             missing = [key for key in ("is_init", *MEMORY_KEYS) if key not in present]

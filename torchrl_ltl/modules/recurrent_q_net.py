@@ -9,6 +9,7 @@ import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from tensordict.utils import NestedKey
 from torch import nn
+from torchrl.data import Unbounded
 from torchrl.envs import TensorDictPrimer
 from torchrl.modules import LSTMModule
 
@@ -36,8 +37,6 @@ def memory_primer(memory_layers: int, memory_hidden: int) -> TensorDictPrimer:
         >>> sorted(primer.primers.keys()), primer.primers["recurrent_state_h"].shape
         (['recurrent_state_c', 'recurrent_state_h'], torch.Size([1, 16]))
     """
-    from torchrl.data import Unbounded
-
     owner = "memory_primer"
     shape = (positive_int("memory_layers", memory_layers, owner), positive_int("memory_hidden", memory_hidden, owner))
     return TensorDictPrimer({key: Unbounded(shape=shape) for key in MEMORY_KEYS}, expand_specs=True)

@@ -210,9 +210,8 @@ class Trainer:
                 progress["episodes"] += len(finished)
                 self.buffer.extend(self.store(batch))
                 eps = self._set_epsilon()
-                if len(self.buffer) * (cfg.sequence_length() or 1) >= max(
-                    cfg.buffer.learning_starts, cfg.buffer.batch_size
-                ):
+                stored_frames = len(self.buffer) * (cfg.sequence_length() or 1)  # items: sequences or frames
+                if stored_frames >= max(cfg.buffer.learning_starts, cfg.buffer.batch_size):
                     for _ in range(cfg.optim.updates_per_batch):
                         sample = self.buffer.sample()
                         for learner, losses in zip(self.learners, window["losses"], strict=True):
