@@ -310,6 +310,24 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"loss\.sink_penalty=5\.0: the warehouse recipe does not change its agents' rewards",
     ),
     (
+        "warehouse config loss.burn_in=2",
+        lambda: load_config({"loss": {"burn_in": 2}}, WarehouseConfig),
+        ConfigError,
+        r"loss\.burn_in=2: the warehouse agents have no recurrent memory",
+    ),
+    (
+        "warehouse config loss.lmbda=0.8",
+        lambda: load_config({"loss": {"lmbda": 0.8}}, WarehouseConfig),
+        ConfigError,
+        r"loss\.lmbda=0\.8: the warehouse agents have no recurrent memory",
+    ),
+    (
+        "config loss.lmbda=0",
+        lambda: load_config({"network": {"kind": "recurrent"}, "loss": {"lmbda": 0.0}}, DQNConfig),
+        ConfigError,
+        r"loss\.lmbda",
+    ),
+    (
         "config loss.shaping=-1",
         lambda: load_config({"loss": {"shaping": -1.0}}, DQNConfig),
         ConfigError,

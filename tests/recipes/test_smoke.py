@@ -129,12 +129,14 @@ def test_window_of_observation_ids(recipe, make_cfg, tmp_path):
 
 def test_recurrent_network(recipe, make_cfg, tmp_path):
     """network.kind=recurrent: the envs carry its memory, the buffer holds 16-step sequences (8 envs x 16 steps a
-    batch), the learner burns in 4 of them; training, evaluation and outputs as for the other networks."""
-    overrides = ["network.kind=recurrent", "network.recurrent.memory_hidden=16", "loss.burn_in=4"]
+    batch), the learner burns in 4 of them, with TD(λ) targets; training, evaluation and outputs as for the other
+    networks."""
+    overrides = ["network.kind=recurrent", "network.recurrent.memory_hidden=16", "loss.burn_in=4", "loss.lmbda=0.8"]
     cfg = make_cfg("office_task1_1dir", *overrides)
     metrics = recipe.train(cfg)
     assert metrics["frames"] == 256 and metrics["updates"] == 2 * 2
     assert metrics["config"]["network"]["kind"] == "recurrent" and metrics["config"]["loss"]["burn_in"] == 4
+    assert metrics["config"]["loss"]["lmbda"] == 0.8
     assert metrics["final"]["episodes"] == 4 and 0.0 <= metrics["final"]["ratio_to_oracle"]
     saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
     assert any(key.endswith("lstm.weight_hh_l0") and value.shape == (64, 16) for key, value in saved.items())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from torchrl.modules import set_recurrent_mode
 
 from torchrl_ltl.envs import make_product_env, office_model
 from torchrl_ltl.errors import ConfigError
@@ -83,9 +84,38 @@ def test_recurrent_learner_fits_its_sequences():
     assert learner.recurrent and last < 0.5 * min(first)
 
 
+def _step_losses(learner, sample):
+    with set_recurrent_mode(True):
+        return learner.loss(sample)["loss"].detach()
+
+
+def test_lambda_targets_carry_rewards_back_along_sequences():
+    actor, batch = _rollout()
+    _, store = make_replay_buffer(ReplayConfig(size=960, batch_size=32), keys=_keys(actor), gamma=0.99,
+                                  sequence_length=8)  # fmt: skip
+    sample = store(batch.clone())
+    bumped = sample.clone()
+    bumped["next", "reward"][:, 5] += 100.0
+    one_step = DQNLearner(actor, LossConfig(gamma=0.99), OptimConfig())
+    zero = DQNLearner(actor, LossConfig(gamma=0.99, lmbda=1e-6), OptimConfig())
+    lam = DQNLearner(actor, LossConfig(gamma=0.99, lmbda=0.9), OptimConfig())
+    # TD(λ → 0) is the one-step target; a reward at step 5 moves no earlier step's one-step target.
+    torch.testing.assert_close(_step_losses(zero, sample), _step_losses(one_step, sample))
+    torch.testing.assert_close(_step_losses(one_step, bumped)[:, :5], _step_losses(one_step, sample)[:, :5])
+    # TD(0.9) carries it back to step 3 wherever no episode ends at step 3 or 4 (the shift is about 0.9² × 100).
+    open_rows = ~sample["next", "done"][:, 3:5].reshape(-1, 2).any(-1)
+    assert bool(open_rows.any())
+    moved = (_step_losses(lam, bumped) - _step_losses(lam, sample))[:, 3]
+    assert bool((moved[open_rows].abs() > 100.0).all()) and bool((moved[~open_rows] == 0).all())
+    window_actor = make_q_actor("dual_lstm", make_product_env(office_model("one_direction"), TASK1, num_envs=2))
+    with pytest.raises(ConfigError, match=r"loss\.lmbda=0\.9: TD\(λ\) targets run along replayed sequences"):
+        DQNLearner(window_actor, LossConfig(gamma=0.99, lmbda=0.9), OptimConfig())
+
+
 @pytest.mark.parametrize(
     ("section", "match"),
     [
+        ({"loss": {"lmbda": 0.8}}, r"loss\.lmbda=0\.8 with network\.kind=dual_lstm: only the recurrent network"),
         ({"loss": {"burn_in": 2}}, r"loss\.burn_in=2 with network\.kind=dual_lstm: only the recurrent network"),
         ({"buffer": {"sequence_length": 4}}, r"buffer\.sequence_length=4 with network\.kind=dual_lstm"),
         ({"network": {"kind": "recurrent"}, "loss": {"n_steps": 5}}, r"recurrent: loss\.n_steps=5"),

@@ -391,6 +391,10 @@ class LossConfig:
     # network.kind=recurrent only: the first steps of each sampled sequence only warm up the memory (no loss on
     # them), as R2D2's burn-in; 0: every step is learned from
     burn_in: int = knob(0, low=0)
+    # network.kind=recurrent only: TD(λ) targets along each replayed sequence (Peng's Q(λ), TorchRL's
+    # TDLambdaEstimator), the sequences' counterpart of n-step returns: a reward reaches the steps before it in one
+    # update, weighted λ per step (about 1 / (1 - λ) steps: 0.8 is like 5-step returns); null: one-step targets
+    lmbda: Optional[float] = knob(None, low=0, high=1, open_low=True)
 
 
 @dataclass
@@ -561,7 +565,8 @@ class DQNConfig(ExperimentConfig):
     def _check_sequences(self) -> None:
         if self.network.kind != "recurrent":
             for key, value, idle in (("buffer.sequence_length", self.buffer.sequence_length, None),
-                                     ("loss.burn_in", self.loss.burn_in, 0)):  # fmt: skip
+                                     ("loss.burn_in", self.loss.burn_in, 0),
+                                     ("loss.lmbda", self.loss.lmbda, None)):  # fmt: skip
                 if value != idle:
                     raise ConfigError(
                         f"{key}={value} with network.kind={self.network.kind}: only the recurrent network learns "
@@ -571,7 +576,8 @@ class DQNConfig(ExperimentConfig):
         length, steps = self.sequence_length(), self.collector.frames_per_batch // self.env.num_envs
         problems = [
             (self.loss.n_steps > 1, f"loss.n_steps={self.loss.n_steps}: n-step returns are summed over the flat "
-             "transitions, not within sequences; use loss.n_steps=1"),
+             "transitions, not within sequences; use loss.n_steps=1 (and loss.lmbda for multi-step targets along "
+             "the sequences)"),
             (steps % length, f"buffer.sequence_length={length} does not divide the {steps} steps each env makes per "
              "collector batch (collector.frames_per_batch / env.num_envs)"),
             (self.buffer.batch_size % length, f"buffer.batch_size={self.buffer.batch_size} is not a multiple of "
@@ -656,6 +662,12 @@ class WarehouseConfig(ExperimentConfig):
                 raise ConfigError(
                     f"loss.{key}={getattr(self.loss, key)}: the warehouse recipe does not change its agents' "
                     f"rewards; set loss.{key}=0."
+                )
+        for key, idle in (("burn_in", 0), ("lmbda", None)):
+            if getattr(self.loss, key) != idle:
+                raise ConfigError(
+                    f"loss.{key}={getattr(self.loss, key)}: the warehouse agents have no recurrent memory and "
+                    f"learn from single transitions; drop loss.{key}."
                 )
         if self.eval.yardstick:
             raise ConfigError(

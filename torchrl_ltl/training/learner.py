@@ -8,8 +8,9 @@ from typing import Any
 import torch
 from tensordict import TensorDictBase
 from torchrl.modules import LSTMModule, QValueActor, set_recurrent_mode
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
+from ..errors import ConfigError
 from .configs import LossConfig, OptimConfig
 
 __all__ = ["DQNLearner"]
@@ -27,7 +28,8 @@ class DQNLearner:
 
     An actor with a memory carried across steps (:class:`~torchrl_ltl.modules.RecurrentQNet`) learns from
     ``[batch, time]`` sequences, run in TorchRL's recurrent mode; the loss leaves out the first
-    ``loss.burn_in`` steps of each, which only warm up the memory from its stored state.
+    ``loss.burn_in`` steps of each, which only warm up the memory from its stored state; with ``loss.lmbda``
+    its targets are TD(λ) returns along each sequence instead of one-step ones.
 
     Examples:
         >>> from tensordict import TensorDict
@@ -55,7 +57,15 @@ class DQNLearner:
         self.burn_in = loss.burn_in
         self.loss = DQNLoss(actor, loss_function=str(loss.loss_function), delay_value=True, double_dqn=loss.double_dqn,
                             reduction="none" if self.recurrent else "mean")  # fmt: skip
-        self.loss.make_value_estimator(gamma=loss.gamma)
+        if loss.lmbda is None:
+            self.loss.make_value_estimator(gamma=loss.gamma)
+        elif not self.recurrent:
+            raise ConfigError(
+                f"loss.lmbda={loss.lmbda}: TD(λ) targets run along replayed sequences, which only a recurrent actor "
+                "(network.kind=recurrent) learns from; drop loss.lmbda, or use loss.n_steps for multi-step returns."
+            )
+        else:
+            self.loss.make_value_estimator(ValueEstimators.TDLambda, gamma=loss.gamma, lmbda=loss.lmbda)
         if loss.target_update == "hard":
             self.target_updater = HardUpdate(self.loss, value_network_update_interval=loss.hard_update_interval)
         else:
