@@ -8,7 +8,11 @@
 #     the greedy policy fell from 0.9 to near 0 and back between evaluations;
 #   - batches of 512: the rare transitions into the trap are in every batch, so the trap rate keeps falling;
 #   - ε reaches 0.05 after 100,000 frames, whatever the run's length;
-#   - evaluations of 128 episodes: they choose the policy that is reported.
+#   - evaluations of 128 episodes: they choose the policy that is reported;
+#   - a sink penalty of 5 (half a reward) on the learner's targets for entering the trap (c): without it the
+#     greedy policies kept a 10-20 % trap rate on Task 2 (seeds 0-2: 0.849-0.893 of the oracle, two of three
+#     reaching 0.9); with it 0.879-0.950, all three by 287,000 frames; 20 made them too cautious to find the
+#     rewards (0.05 and 0.25 on seeds 1 and 2). Go-to-goal has no trap: there it changes nothing.
 defaults:
   - dqn
   - _self_
@@ -25,6 +29,7 @@ loss:
   n_steps: 5
   target_update: soft
   tau: 0.005
+  sink_penalty: 5.0
 eval:
   interval_frames: 20_480
   episodes: 128            # of the paper's length, stepped together: the best policy is chosen on 128 episodes,

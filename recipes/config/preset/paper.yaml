@@ -24,6 +24,7 @@ loss:
   n_steps: 1
   target_update: hard
   hard_update_interval: 2  # target copy every 50 env steps = every 1.56 updates of 32 steps; 2 is the nearest
+  sink_penalty: 0.0        # the task's reward only
 eval:
   interval_frames: 150_000
 optim:
