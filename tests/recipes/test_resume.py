@@ -189,16 +189,22 @@ def _scalars(run_dir, name: str) -> dict[str, list[str]]:
             if not f.name.startswith("seconds")}  # fmt: skip
 
 
-def test_a_resumed_run_is_the_uninterrupted_run(recipe, make_cfg, tmp_path):
-    # In-flight episodes, windows, histories, the env's generator and the scalar window continue exactly.
+RECURRENT = ("office_task1_1dir", "network.kind=recurrent", "network.recurrent.memory_hidden=16", "loss.burn_in=4")
+
+
+@pytest.mark.parametrize("experiment", [("task2_static_q",), RECURRENT], ids=["dual_lstm", "recurrent"])
+def test_a_resumed_run_is_the_uninterrupted_run(recipe, make_cfg, tmp_path, experiment):
+    # In-flight episodes, windows, histories, memories, the env's generator and the scalar window continue
+    # exactly; the recurrent network's replayed sequences come back as sequences.
+    name, *settings = experiment
     common = ["logger.backend=csv", "checkpoint.interval_frames=128", "collector.total_frames=768",
-              "eval.interval_frames=256", "logger.interval_frames=128", "eval.final_episodes=8"]  # fmt: skip
-    whole = recipe.train(make_cfg("task2_static_q", *common, f"run_dir={tmp_path / 'whole'}"))
+              "eval.interval_frames=256", "logger.interval_frames=128", "eval.final_episodes=8", *settings]  # fmt: skip
+    whole = recipe.train(make_cfg(name, *common, f"run_dir={tmp_path / 'whole'}"))
     # Stopped at an evaluation frame, so that the first part's closing evaluation is one the whole run has too.
-    recipe.train(make_cfg("task2_static_q", *common, "collector.total_frames=512", f"run_dir={tmp_path / 'parts'}"))
-    parts = recipe.train(make_cfg("task2_static_q", *common, "resume=true", f"run_dir={tmp_path / 'parts'}"))
+    recipe.train(make_cfg(name, *common, "collector.total_frames=512", f"run_dir={tmp_path / 'parts'}"))
+    parts = recipe.train(make_cfg(name, *common, "resume=true", f"run_dir={tmp_path / 'parts'}"))
     assert _learning_record(parts) == _learning_record(whole)
-    assert _scalars(tmp_path / "parts", "task2_static_q") == _scalars(tmp_path / "whole", "task2_static_q")
+    assert _scalars(tmp_path / "parts", name) == _scalars(tmp_path / "whole", name)
 
 
 @pytest.mark.slow

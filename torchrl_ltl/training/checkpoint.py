@@ -69,7 +69,8 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
     TorchRL's ``ReplayBuffer.dumps`` writes the storage at full capacity (a 500,000-frame buffer is hundreds
     of MB after a few thousand frames); this writes the filled part only, as ``numpy.savez_compressed`` (the
     recipes' observations are 0/1 features, which deflate well), and checks on load that every array is
-    whole. Works for one-dimensional storages and for ``ndim=2`` ones (``[time, env]``, the n-step buffer).
+    whole. Works for one-dimensional storages, for ``ndim=2`` ones (``[time, env]``, the n-step buffer) and for
+    items with batch dims of their own (``[L]`` sequences).
 
     Examples:
         >>> import tempfile, torch
@@ -96,14 +97,17 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
         path.mkdir(parents=True, exist_ok=True)
         storage = component.storage
         filled = storage.shape[0] if len(storage) else 0  # along the storage's first dim (time, for ndim=2)
-        arrays, nested = _arrays(storage.get(slice(0, filled))) if filled else ({}, {})
+        rows = storage.get(slice(0, filled)) if filled else None
+        arrays, nested = _arrays(rows) if filled else ({}, {})
         np.savez_compressed(path / self.data_file, **arrays)
         # The steps an n-step transform holds back until the next ones arrive are part of the buffer's state:
         # without them a resumed run would store different rows than the uninterrupted one.
         held = [None if t._buffer is None else (t._buffer, *_arrays(t._buffer)) for t in _multi_steps(component)]
         held_arrays = {f"{i}/{key}": value for i, h in enumerate(held) if h is not None for key, value in h[1].items()}
         np.savez_compressed(path / self.held_file, **held_arrays)
+        # The rows' whole batch shape: items may have batch dims of their own (a recurrent network's [L] sequences).
         state = {"writer": component.writer.state_dict(), "filled": filled, "nested": nested,
+                 "shape": list(rows.batch_size) if filled else [],
                  "held": [None if h is None else (list(h[0].batch_size), h[2]) for h in held]}  # fmt: skip
         torch.save(state, path / self.state_file)
 
@@ -111,7 +115,7 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
         state = torch.load(path / self.state_file, weights_only=True)
         arrays = _read_npz(path / self.data_file)
         if state["filled"]:
-            shape = next(iter(arrays.values())).shape[: component.storage.ndim]
+            shape = state.get("shape") or next(iter(arrays.values())).shape[: component.storage.ndim]
             data = _tensordict(arrays, state["nested"], shape)
             component.storage.set(slice(0, state["filled"]), data.to(component.storage.device))
         component.writer.load_state_dict(state["writer"])
