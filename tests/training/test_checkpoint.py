@@ -48,6 +48,21 @@ def test_filled_rows_round_trip_and_continue_alike(tmp_path, ndim, batches):
         slice(0, filled))).all()  # fmt: skip
 
 
+@pytest.mark.parametrize("saved_shape", [True, False], ids=["shape", "older_checkpoint"])
+def test_sequence_items_come_back_as_sequences(tmp_path, saved_shape):
+    # A recurrent network's buffer: ndim=1 storage of [time]-long items (rows of [env, time] batches).
+    original = TensorDictReplayBuffer(storage=LazyTensorStorage(100), batch_size=2)
+    original.extend(_batch(0))
+    FilledReplayBufferAdapter().save(original, tmp_path, args=(), kwargs={})
+    if not saved_shape:  # written before the rows' shape was saved: it is read off the "next" entries
+        cursor = tmp_path / FilledReplayBufferAdapter.state_file
+        torch.save({k: v for k, v in torch.load(cursor, weights_only=True).items() if k != "shape"}, cursor)
+    restored = TensorDictReplayBuffer(storage=LazyTensorStorage(100), batch_size=2)
+    FilledReplayBufferAdapter().load(restored, tmp_path, map_location=None, tensor_load_kwargs={}, args=(), kwargs={})
+    assert restored.storage.get(slice(0, 4)).batch_size == (4, 5) and restored.sample().batch_size == (2, 5)
+    assert (restored.storage.get(slice(0, 4)) == original.storage.get(slice(0, 4))).all()
+
+
 def test_only_the_filled_rows_are_written(tmp_path):
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(1_000_000))
     buffer.extend(_batch(0).reshape(-1))

@@ -115,7 +115,9 @@ class FilledReplayBufferAdapter(CheckpointAdapter):
         state = torch.load(path / self.state_file, weights_only=True)
         arrays = _read_npz(path / self.data_file)
         if state["filled"]:
-            shape = state.get("shape") or next(iter(arrays.values())).shape[: component.storage.ndim]
+            # Checkpoints without "shape": the "next" entries share the rows' batch shape.
+            shape = state.get("shape") or state["nested"].get("next")
+            shape = shape or next(iter(arrays.values())).shape[: component.storage.ndim]
             data = _tensordict(arrays, state["nested"], shape)
             component.storage.set(slice(0, state["filled"]), data.to(component.storage.device))
         component.writer.load_state_dict(state["writer"])
