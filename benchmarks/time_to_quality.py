@@ -69,6 +69,7 @@ def summarise(metrics: dict, target: float, load: dict | None = None) -> dict:
         "min_after": None if first is None else min(ratio for _, _, ratio in curve[first:]),
         "final_ratio": final.get("ratio_to_oracle"),
         "final_episodes": final.get("episodes"),
+        "eval_episodes": metrics["config"]["eval"]["episodes"],
         "final_policy": final.get("policy"),
         "final_policy_frames": final.get("policy_frames"),
         "final_last_ratio": (metrics.get("final_last") or final).get("ratio_to_oracle"),
@@ -109,7 +110,8 @@ def plot(results: dict[str, list[dict]], target: float, floor: float) -> Figure:
         ax.axhline(target, color="k", ls="--", lw=1, label=f"{target} x oracle")
         ax.axhline(floor, color="grey", ls=":", lw=1, label=f"floor {floor}")
         ax.set_xlabel("frames (thousands)")
-        ax.set_ylabel("greedy ratio_to_oracle (32 episodes)")
+        episodes = sorted({r["eval_episodes"] for r in runs})
+        ax.set_ylabel(f"greedy ratio_to_oracle ({'/'.join(map(str, episodes))} episodes)")
         ax.set_ylim(0, 1.05)
         ax.set_title(config)
         ax.grid(alpha=0.3)

@@ -16,7 +16,7 @@ def _metrics(seed: int, ratios: list[float], final: float) -> dict:
     evaluations = [{"seconds": 10.0 * (i + 1), "frames": 1000 * (i + 1), "ratio_to_oracle": r}
                    for i, r in enumerate(ratios)]  # fmt: skip
     return {"name": "task", "seed": seed, "evaluations": evaluations, "frames": 1000 * len(ratios),
-            "train_seconds": 99.0, "oracle_return": 1.0, "final_last": None,
+            "train_seconds": 99.0, "oracle_return": 1.0, "final_last": None, "config": {"eval": {"episodes": 128}},
             "final": {"ratio_to_oracle": final, "episodes": 256, "policy": "best", "policy_frames": 3000}}  # fmt: skip
 
 
@@ -24,6 +24,7 @@ def test_first_reach_and_lowest_after(ttq):
     run = ttq.summarise(_metrics(0, [0.1, 0.5, 0.92, 0.85, 0.95], 0.93), target=0.9)
     assert (run["frames"], run["seconds"], run["min_after"], run["final_ratio"]) == (3000, 30.0, 0.85, 0.93)
     assert run["final_last_ratio"] == 0.93  # no separate last-weights evaluation: the reported one is the last
+    assert run["eval_episodes"] == 128  # the curve's evaluations, as the figure's axis says
     never = ttq.summarise(_metrics(1, [0.1, 0.89], 0.7), target=0.9)
     assert never["frames"] is None and never["min_after"] is None
 
