@@ -14,9 +14,10 @@ merged; a construction stops early once it is far larger than the best so far; t
 win get the ε-jump reductions of :mod:`._jumps`, which rest on exact language inclusion between
 deterministic states (:mod:`._inclusion`), and jumps wherever Spot shows that an initial-part state
 includes a target's language (:mod:`._included_jumps`, within one allowance of complement states per
-translation; kept when certified). Last, for a formula with a small deterministic Büchi automaton,
-Spot's SAT-based minimiser looks for a smaller one (:mod:`._minimal_dba`): it finds language-equivalent
-states that no bisimulation merges.
+translation; kept when certified), and then language-equivalent deterministic-part states are merged
+wherever every state keeps its language (:mod:`._merge`; kept when certified). Last, for a formula with a
+small deterministic Büchi automaton, Spot's SAT-based minimiser looks for a smaller one
+(:mod:`._minimal_dba`): it finds automata that no merging of states gives.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from ._included_jumps import Allowance, add_included_jumps
 from ._inclusion import det_part_inclusion
 from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
+from ._merge import merge_equivalent_states
 from ._minimal_dba import minimal_dba
 from ._omega import OmegaAutomaton
 from ._semidet import (
@@ -179,6 +181,9 @@ def _best(
             break
         if any(tables.eps):
             tables = _shrink(tables, allowance)
+        merged = merge_equivalent_states(tables)
+        if _rank(merged) < _rank(tables) and _certified(merged):
+            tables = merged
         if _rank(tables) < _rank(best):
             best = tables
     if budget is not None and best is not None:
