@@ -23,6 +23,10 @@ __all__ = ["merge_equivalent_states", "MAX_MERGE_TRIES"]
 
 #: Merges tried per automaton (each costs a product of the automaton with its merged copy).
 MAX_MERGE_TRIES = 200
+#: Tries stop after this many failed ones in a row. On Owl's corpus successful merges came at most 9 tries apart
+#: in the results kept; where all fail (products of ``GF`` trackers, every state of one language) the tries
+#: grow with the square of the class.
+MAX_FAILED_IN_A_ROW = 20
 
 
 def _same_languages(
@@ -60,7 +64,8 @@ def merge_equivalent_states(t: ClassTables, max_tries: int = MAX_MERGE_TRIES) ->
 
     A whole class is first tried at once, merged into its first state (breadth-first order from the initial
     state); then states are merged one at a time into any other state of their class, each merge checked by
-    :func:`_same_languages`, at most ``max_tries`` checks in all. Tables whose
+    :func:`_same_languages`, at most ``max_tries`` checks in all and none after :data:`MAX_FAILED_IN_A_ROW`
+    failed ones in a row. Tables whose
     deterministic part is too large for exact inclusion (:data:`._inclusion.INCLUSION_MAX_EDGES`) are returned
     as they are.
     """
@@ -88,13 +93,17 @@ def merge_equivalent_states(t: ClassTables, max_tries: int = MAX_MERGE_TRIES) ->
     delta = local[t.delta[part]]
     marks = t.marks[part]
     starts = np.stack([np.arange(part.size), np.arange(part.size)], 1)
-    tries = 0
+    tries = failed = 0
 
     def keeps(img: np.ndarray) -> bool:
-        nonlocal tries
+        nonlocal tries, failed
         tries += 1
         moved = local[img[part]]
-        return _same_languages(delta, marks, moved[delta], np.stack([starts[:, 0], moved], 1), t.num_sets)
+        kept = _same_languages(delta, marks, moved[delta], np.stack([starts[:, 0], moved], 1), t.num_sets)
+        failed = 0 if kept else failed + 1
+        if failed >= MAX_FAILED_IN_A_ROW:
+            tries = max_tries
+        return kept
 
     for members in groups:
         whole = image.copy()
