@@ -31,6 +31,42 @@ FORMULAS = [
     "G(a | F(b & Xb))",
     "FG(a | ((b) M (!a)))",
 ]
+# The formulas of Owl's corpus whose results the merging made smaller, with the sizes it reached.
+CORPUS_SHRUNK = {
+    "G((a & b) | (Fa & F!b & Fc))": 3,
+    "G((a & Fb) | (c & Fd))": 5,
+    "G((Fa & Gb) | (((a) W (c)) & ((c) W (d))))": 6,
+    "G((a & Fb) | (b & Fa) | (c & Fd))": 11,
+    "((((F!a & X!b) | (Ga & Xb))) R ((Fc & Xa)))": 15,
+    "((((a) U (Xa))) W (((((Fa) W (a))) R (((b) U (c))))))": 12,
+    "(Fa & G(Xb | (b & Fc)))": 10,
+    "(GF!a & G(a | XFb))": 1,
+    "(GFa & GF!a & G(a | XFb))": 1,
+    "G((a & XXb) | (b & XXc) | (c & XFd))": 59,
+    "(((!a) R (((!b) U (G!c)))) | ((((a & F!b) | (!a & Gb))) U (((b) R (F(!b & Fc))))))": 5,
+    "FG((a & Fb) | ((Fc) U ((a & Fc))))": 3,
+    "FG(((a) U (XXb)) | ((c) U (XXd)))": 36,
+    "G(a | X!a | X(((a | X!a)) U ((!b & Xb))))": 6,
+    "GF(((a) R (XXb)) & ((c) R (XXd)))": 48,
+    "G(!a | ((a) U ((b & ((b) U ((c & ((c) U (d)))))))))": 9,
+    "G(a | Gb | ((!b) U ((c | (!b & d & X((!b) U (e)))))))": 5,
+    "G(a | G(b | XGc) | (((b | Fd | XG(c | d))) U ((d | e))))": 4,
+    "G(a | G!b | (((c | X((b) R (!d)) | X((!b) U ((d & Fe))))) U (b)))": 8,
+    (
+        "G((((a & Xa) | (!a & X!a)) & ((b & Xb) | (!b & X!b)) & ((c & Xc) | (!c & X!c)) & ((d & Xd) | (!d & X"
+        "!d))) | X(!e & (((((a & Xa) | (!a & X!a)) & ((b & Xb) | (!b & X!b)) & ((c & Xc) | (!c & X!c)) & ((d "
+        "& Xd) | (!d & X!d)))) U (e))))"
+    ): 33,
+    "G(a | (((b | X((c) R (!d)) | X((!c) U ((d & Fe))))) U ((c | G(b | X((c) R (!d)) | X((!c) U ((d & Fe))))))))": 6,
+    (
+        "XX(G(!a | X(b & ((Fa) U (c))) | X(!b & ((G!a) R (!c)))) & G(a | X((b | ((Fa) U (c))) & (!b | ((G!a) "
+        "R (!c))))))"
+    ): 13,
+    (
+        "G(!a | Xa | X((!a) U ((!a & !b & X(!a & b & ((!a) U ((!a & !b & X(!a & b & ((!a) U ((!a & !b & X(!a "
+        "& b)))))))))))))"
+    ): 8,
+}
 RANDOM = list(dict.fromkeys(str(f) for f in spot.randltl(["a", "b", "c"], 150, seed=41, tree_size=(8, 22))))
 
 
@@ -50,6 +86,13 @@ def _ldgba(tables: ClassTables, formula: str) -> LDGBA:
 
 @pytest.mark.parametrize("formula, size", sorted(SHRUNK.items()))
 def test_translation_reaches_owls_size(formula, size, check):
+    aut = LDGBA.from_ltl(formula)
+    assert aut.num_states - (aut.sink is not None) <= size
+    check(formula, aut)
+
+
+@pytest.mark.parametrize("formula, size", sorted(CORPUS_SHRUNK.items()))
+def test_corpus_results_that_merging_shrinks(formula, size, check):
     aut = LDGBA.from_ltl(formula)
     assert aut.num_states - (aut.sink is not None) <= size
     check(formula, aut)
