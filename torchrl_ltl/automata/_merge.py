@@ -19,7 +19,7 @@ import numpy as np
 from ._inclusion import INCLUSION_MAX_EDGES, _accepting_cycle_nodes, det_part_inclusion
 from ._tables import ClassTables, reduce_tables
 
-__all__ = ["merge_equivalent_states", "MAX_MERGE_TRIES"]
+__all__ = ["distinct_languages", "merge_equivalent_states", "MAX_FAILED_IN_A_ROW", "MAX_MERGE_TRIES"]
 
 #: Merges tried per automaton (each costs a product of the automaton with its merged copy).
 MAX_MERGE_TRIES = 200
@@ -57,6 +57,21 @@ def _same_languages(
             if bad[start_ids].any():
                 return False
     return True
+
+
+def distinct_languages(t: ClassTables) -> int | None:
+    """How many languages the deterministic-part states other than the sink accept (None: not decided exactly).
+
+    For a deterministic ``t`` this bounds every deterministic automaton of its language from below: the state
+    a word leads to accepts what the rest of the word must satisfy, whichever automaton runs it.
+    """
+    part = np.flatnonzero(t.det)
+    if part.size**2 * t.alphabet.num_classes > INCLUSION_MAX_EDGES:
+        return None
+    incl = det_part_inclusion(t)
+    equal = incl & incl.T
+    sink = t.sink()
+    return len({tuple(np.flatnonzero(equal[q]).tolist()) for q in part.tolist() if q != sink})
 
 
 def merge_equivalent_states(t: ClassTables, max_tries: int = MAX_MERGE_TRIES) -> ClassTables:

@@ -33,7 +33,7 @@ from ._included_jumps import Allowance, add_included_jumps
 from ._inclusion import det_part_inclusion
 from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
-from ._merge import merge_equivalent_states
+from ._merge import distinct_languages, merge_equivalent_states
 from ._minimal_dba import minimal_dba
 from ._omega import OmegaAutomaton
 from ._semidet import (
@@ -228,6 +228,10 @@ def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budge
     # changes only whether Spot gives up, not the automaton it gives).
     known = [a for (opts, _), a in translated.items() if opts == ("generic", "deterministic")]
     det = next((a for a in known if spot.is_deterministic(a)), None)
+    # A deterministic result with one state per language is already as small as a deterministic automaton gets:
+    # the minimiser would only spend its time proving it.
+    if not any(best.eps) and distinct_languages(best) == best.size():
+        return best
     smaller = minimal_dba(formula, aps, best.size(), budget, det=det)  # fewer states than best whenever found
     return best if smaller is None else smaller
 
