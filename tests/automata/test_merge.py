@@ -7,7 +7,7 @@ import pytest
 import spot
 
 from torchrl_ltl.automata import LDGBA
-from torchrl_ltl.automata._merge import merge_equivalent_states
+from torchrl_ltl.automata._merge import distinct_languages, merge_equivalent_states
 from torchrl_ltl.automata._omega import Alphabet
 from torchrl_ltl.automata._semidet import from_breakpoint, from_deterministic, from_semi_deterministic_jumps
 from torchrl_ltl.automata._spot import formula_aps, read_twa
@@ -134,3 +134,15 @@ def test_unsound_merge_is_refused():
     merged = merge_equivalent_states(tables)
     assert merged.num_states == 2
     assert spot.are_equivalent(_ldgba(merged, "GF a").to_spot(), spot.formula("GF a"))
+
+
+def test_distinct_languages_bound_deterministic_results():
+    # Merging keeps the languages and cannot go below their number; G(a | Gb | ...) ends one state above it
+    # (Spot's SAT-based minimiser finds no deterministic Büchi automaton of 4 states: one language needs two
+    # states to see its marks). Every state of Spot's automaton of GF(a & XXb) accepts GF(a & XXb).
+    tables = _tables("G(a | Gb | ((!b) U ((c | (!b & d & X((!b) U (e)))))))", ("generic", "deterministic"))
+    merged = merge_equivalent_states(tables)
+    assert distinct_languages(tables) == distinct_languages(merged) == 4
+    assert merged.size() == 5 < tables.size()
+    recurrent = _tables("GF(a & XXb)", ("GeneralizedBuchi", "deterministic"))
+    assert recurrent.size() > 1 and distinct_languages(recurrent) == 1
