@@ -46,6 +46,7 @@ from ._semidet import (
 )
 from ._spot import read_twa
 from ._tables import ClassTables, TooLarge, merge_letter_classes, only_sink, reduce_tables
+from ._union import disjunct_splits, union_tables
 
 __all__ = ["ldgba_tables_from_twa", "ldgba_tables_from_formula"]
 
@@ -214,8 +215,14 @@ def _more_candidates(
         yield twa
 
 
-def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
-    """The smallest LDGBA our constructions find for an LTL formula."""
+def ldgba_tables_from_formula(
+    formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None, split: bool = True
+) -> ClassTables:
+    """The smallest LDGBA our constructions find for an LTL formula.
+
+    ``split``: also try the union of the disjuncts' LDGBAs (:mod:`._union`); the disjuncts themselves are
+    translated without.
+    """
     translated: dict[tuple, spot.twa_graph] = {}
 
     def make(*opts: str, xargs: str | None = None) -> spot.twa_graph:
@@ -224,6 +231,8 @@ def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budge
         return translated[opts, xargs]
 
     best = _best(make, aps, budget=budget, extra=lambda limit: from_master_theorem(formula, aps, limit))
+    if split and best.size() >= _MASTER_FROM:
+        best = _union_of_disjuncts(formula, aps, best, budget)
     # Spot's deterministic Emerson–Lei automaton, if a candidate already asked for it (a bound on its size
     # changes only whether Spot gives up, not the automaton it gives).
     known = [a for (opts, _), a in translated.items() if opts == ("generic", "deterministic")]
@@ -234,6 +243,28 @@ def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budge
         return best
     smaller = minimal_dba(formula, aps, best.size(), budget, det=det)  # fewer states than best whenever found
     return best if smaller is None else smaller
+
+
+def _union_of_disjuncts(
+    formula: spot.formula, aps: tuple[str, ...], best: ClassTables, budget: Budget | None
+) -> ClassTables:
+    """``best``, or a smaller union of the LDGBAs of the disjuncts of a split of ``formula`` (certified)."""
+    for split in disjunct_splits(formula):
+        parts = [ldgba_tables_from_formula(d, aps, budget, split=False) for d in split]
+        try:
+            tables = union_tables(parts, limit=max(_MIN_LIMIT, _GROWTH * best.num_states))
+        except TooLarge:
+            continue
+        tables = reduce_tables(tables)
+        if tables.size() > _SHRINK_RANGE * best.size() or not _certified(tables):
+            continue
+        tables = _shrink(tables, Allowance())
+        merged = merge_equivalent_states(tables)
+        if _rank(merged) < _rank(tables) and _certified(merged):
+            tables = merged
+        if _rank(tables) < _rank(best):
+            best = tables
+    return best
 
 
 def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
