@@ -15,7 +15,9 @@ win get the ε-jump reductions of :mod:`._jumps`, which rest on exact language i
 deterministic states (:mod:`._inclusion`), and jumps wherever Spot shows that an initial-part state
 includes a target's language (:mod:`._included_jumps`, within one allowance of complement states per
 translation; kept when certified), and then language-equivalent deterministic-part states are merged
-wherever every state keeps its language (:mod:`._merge`; kept when certified). Last, for a formula with a
+wherever every state keeps its language (:mod:`._merge`; kept when certified). A conjunction with a
+disjunction of safety formulas among its conjuncts is also distributed over it and translated as the union of
+the disjuncts' LDGBAs (:mod:`._union`). Last, for a formula with a
 small deterministic Büchi automaton, Spot's SAT-based minimiser looks for a smaller one
 (:mod:`._minimal_dba`): it finds automata that no merging of states gives.
 """
