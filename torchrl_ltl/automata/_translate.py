@@ -14,9 +14,12 @@ merged; a construction stops early once it is far larger than the best so far; t
 win get the ε-jump reductions of :mod:`._jumps`, which rest on exact language inclusion between
 deterministic states (:mod:`._inclusion`), and jumps wherever Spot shows that an initial-part state
 includes a target's language (:mod:`._included_jumps`, within one allowance of complement states per
-translation; kept when certified). Last, for a formula with a small deterministic Büchi automaton,
-Spot's SAT-based minimiser looks for a smaller one (:mod:`._minimal_dba`): it finds language-equivalent
-states that no bisimulation merges.
+translation; kept when certified), and then language-equivalent deterministic-part states are merged
+wherever every state keeps its language (:mod:`._merge`; kept when certified). A conjunction with a
+disjunction of safety formulas among its conjuncts is also distributed over it and translated as the union of
+the disjuncts' LDGBAs (:mod:`._union`). Last, for a formula with a
+small deterministic Büchi automaton, Spot's SAT-based minimiser looks for a smaller one
+(:mod:`._minimal_dba`): it finds automata that no merging of states gives.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from ._included_jumps import Allowance, add_included_jumps
 from ._inclusion import det_part_inclusion
 from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
 from ._master import from_master_theorem
+from ._merge import distinct_languages, merge_equivalent_states
 from ._minimal_dba import minimal_dba
 from ._omega import OmegaAutomaton
 from ._semidet import (
@@ -44,6 +48,7 @@ from ._semidet import (
 )
 from ._spot import read_twa
 from ._tables import ClassTables, TooLarge, merge_letter_classes, only_sink, reduce_tables
+from ._union import disjunct_splits, union_tables
 
 __all__ = ["ldgba_tables_from_twa", "ldgba_tables_from_formula"]
 
@@ -179,6 +184,9 @@ def _best(
             break
         if any(tables.eps):
             tables = _shrink(tables, allowance)
+        merged = merge_equivalent_states(tables)
+        if _rank(merged) < _rank(tables) and _certified(merged):
+            tables = merged
         if _rank(tables) < _rank(best):
             best = tables
     if budget is not None and best is not None:
@@ -209,8 +217,14 @@ def _more_candidates(
         yield twa
 
 
-def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
-    """The smallest LDGBA our constructions find for an LTL formula."""
+def ldgba_tables_from_formula(
+    formula: spot.formula, aps: tuple[str, ...], budget: Budget | None = None, split: bool = True
+) -> ClassTables:
+    """The smallest LDGBA our constructions find for an LTL formula.
+
+    ``split``: also try the union of the disjuncts' LDGBAs (:mod:`._union`); the disjuncts themselves are
+    translated without.
+    """
     translated: dict[tuple, spot.twa_graph] = {}
 
     def make(*opts: str, xargs: str | None = None) -> spot.twa_graph:
@@ -219,12 +233,40 @@ def ldgba_tables_from_formula(formula: spot.formula, aps: tuple[str, ...], budge
         return translated[opts, xargs]
 
     best = _best(make, aps, budget=budget, extra=lambda limit: from_master_theorem(formula, aps, limit))
+    if split and best.size() >= _MASTER_FROM:
+        best = _union_of_disjuncts(formula, aps, best, budget)
     # Spot's deterministic Emerson–Lei automaton, if a candidate already asked for it (a bound on its size
     # changes only whether Spot gives up, not the automaton it gives).
     known = [a for (opts, _), a in translated.items() if opts == ("generic", "deterministic")]
     det = next((a for a in known if spot.is_deterministic(a)), None)
+    # A deterministic result with one state per language is already as small as a deterministic automaton gets:
+    # the minimiser would only spend its time proving it.
+    if not any(best.eps) and distinct_languages(best) == best.size():
+        return best
     smaller = minimal_dba(formula, aps, best.size(), budget, det=det)  # fewer states than best whenever found
     return best if smaller is None else smaller
+
+
+def _union_of_disjuncts(
+    formula: spot.formula, aps: tuple[str, ...], best: ClassTables, budget: Budget | None
+) -> ClassTables:
+    """``best``, or a smaller union of the LDGBAs of the disjuncts of a split of ``formula`` (certified)."""
+    for split in disjunct_splits(formula):
+        parts = [ldgba_tables_from_formula(d, aps, budget, split=False) for d in split]
+        try:
+            tables = union_tables(parts, limit=max(_MIN_LIMIT, _GROWTH * best.num_states))
+        except TooLarge:
+            continue
+        tables = reduce_tables(tables)
+        if tables.size() > _SHRINK_RANGE * best.size() or not _certified(tables):
+            continue
+        tables = _shrink(tables, Allowance())
+        merged = merge_equivalent_states(tables)
+        if _rank(merged) < _rank(tables) and _certified(merged):
+            tables = merged
+        if _rank(tables) < _rank(best):
+            best = tables
+    return best
 
 
 def ldgba_tables_from_twa(twa: spot.twa_graph, aps: tuple[str, ...], budget: Budget | None = None) -> ClassTables:
