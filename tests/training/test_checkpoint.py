@@ -101,6 +101,15 @@ def test_damaged_checkpoints_are_named_and_skipped(tmp_path):
         RunCheckpoint.newest_usable(tmp_path / "elsewhere")
 
 
+def test_a_relative_run_folder_resumes(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    progress = {"frames": 100}
+    RunCheckpoint("runs/seed0", components={"progress": progress}).save(100)
+    newest = RunCheckpoint.newest_usable("runs/seed0")
+    assert newest.resolve() == next((tmp_path / "runs/seed0/checkpoint").iterdir()).resolve()
+    assert RunCheckpoint.read(newest, "progress")["frames"] == 100
+
+
 def test_best_policy(tmp_path):
     policy = torch.nn.Linear(3, 2)
     save_best_policy(tmp_path, policy, {"frames": 512, "ratio_to_oracle": 0.9})

@@ -242,11 +242,12 @@ class RunCheckpoint:
         directory = Path(run_dir) / CHECKPOINT_DIR
         if not RunCheckpoint.exists(run_dir):
             raise ConfigError(f"resume=true but there is no checkpoint in {str(directory)!r} to continue from.")
-        recognised = CheckpointRotation(directory, keep_last=1).checkpoints()
+        # The rotation lists absolute paths: a relative run folder must be compared resolved.
+        recognised = {p.resolve() for p in CheckpointRotation(directory, keep_last=1).checkpoints()}
         candidates = sorted((p for p in directory.iterdir() if p.name.startswith("checkpoint-")), reverse=True)
         problems = []
         for path in candidates:
-            problem = "its manifest is damaged" if path not in recognised else _damage(path, replay_buffer)
+            problem = "its manifest is damaged" if path.resolve() not in recognised else _damage(path, replay_buffer)
             if problem is None and not (path / CHECKSUMS).is_file():
                 warnings.warn(
                     f"checkpoint {path} has no {CHECKSUMS} (its save was interrupted after the files were written); "
