@@ -184,9 +184,7 @@ def _best(
             break
         if any(tables.eps):
             tables = _shrink(tables, allowance)
-        merged = merge_equivalent_states(tables)
-        if _rank(merged) < _rank(tables) and _certified(merged):
-            tables = merged
+        tables = _with_merges(tables)
         if _rank(tables) < _rank(best):
             best = tables
     if budget is not None and best is not None:
@@ -247,6 +245,12 @@ def ldgba_tables_from_formula(
     return best if smaller is None else smaller
 
 
+def _with_merges(tables: ClassTables) -> ClassTables:
+    """``tables`` with its language-equivalent deterministic-part states merged, where that is smaller and certified."""
+    merged = merge_equivalent_states(tables)
+    return merged if _rank(merged) < _rank(tables) and _certified(merged) else tables
+
+
 def _union_of_disjuncts(
     formula: spot.formula, aps: tuple[str, ...], best: ClassTables, budget: Budget | None
 ) -> ClassTables:
@@ -261,9 +265,7 @@ def _union_of_disjuncts(
         if tables.size() > _SHRINK_RANGE * best.size() or not _certified(tables):
             continue
         tables = _shrink(tables, Allowance())
-        merged = merge_equivalent_states(tables)
-        if _rank(merged) < _rank(tables) and _certified(merged):
-            tables = merged
+        tables = _with_merges(tables)
         if _rank(tables) < _rank(best):
             best = tables
     return best
