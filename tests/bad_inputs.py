@@ -39,7 +39,7 @@ from torchrl_ltl.errors import (
     TranslationBudgetError,
     UnknownPropositionError,
 )
-from torchrl_ltl.evaluation import JointOracle, Oracle, evaluate, evaluate_agents
+from torchrl_ltl.evaluation import JointOracle, Oracle, TeamBelief, TeamBeliefPolicy, evaluate, evaluate_agents
 from torchrl_ltl.training import DQNConfig, RunCheckpoint, WarehouseConfig, load_config, task_world, task_yardstick
 from torchrl_ltl.transforms import AutomatonHistory, Labeller, LDGBAProduct, ObservationWindow, PreviousAction
 
@@ -229,6 +229,8 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
     ("Oracle.expected(-5)", lambda: _oracle().expected(-5), ConfigError, r"steps=-5 must be an integer >= 0"),
     ("Oracle.expected(1.5)", lambda: _oracle().expected(1.5), ConfigError, r"steps=1\.5 must be an integer"),
     ("JointOracle reward=nan", lambda: JointOracle(reward=math.nan), ConfigError, r"reward=nan must be a finite"),
+    ("TeamBelief oracle='x'", lambda: TeamBelief("x"), ConfigError, r"oracle must be a JointOracle, got str"),
+    ("TeamBeliefPolicy oracle=None", lambda: TeamBeliefPolicy(None), ConfigError, r"a JointOracle, got NoneType"),
     ("evaluate policy=None", lambda: _evaluate(None, None), ConfigError, r"policy must be a TensorDict module"),
     (
         "evaluate oracle=0.0",

@@ -1,5 +1,6 @@
 """Scoring learned policies: the exact oracles of the fully observable products (one agent, the warehouse's two),
-and the bounds of what an agent seeing only observations and its automaton state can reach."""
+the bounds of what an agent seeing only observations and its automaton state can reach, and the warehouse team's
+belief yardstick."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from .oracle import Oracle, OraclePolicy
 from .point_based import point_based_lower_bound
 from .pomdp_bounds import LookaheadValue, collect_beliefs, fast_informed_bound, qmdp_bound
 from .rollout import evaluate
+from .team_belief import TeamBelief, TeamBeliefPolicy
 from .yardstick import belief_yardstick, yardstick_skip_reason
 
 __all__ = [
@@ -24,6 +26,8 @@ __all__ = [
     "JointOraclePolicy",
     "Oracle",
     "OraclePolicy",
+    "TeamBelief",
+    "TeamBeliefPolicy",
     "collect_beliefs",
     "belief_yardstick",
     "evaluate",

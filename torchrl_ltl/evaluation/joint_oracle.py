@@ -14,7 +14,7 @@ from ..automata import LDGBA, LabelProjection, product_tables
 from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..envs import Warehouse, WarehouseEnv, warehouse_automaton
 from ..envs._warehouse_rules import BOX_STATUSES, box_step, stay_if_occupied
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 
 __all__ = ["JointOracle", "JointOraclePolicy"]
 
@@ -271,6 +271,60 @@ class JointOracle:
             probs.permute(order).reshape(num_p, num_a * num_a, m * m),
         )
 
+    def joint_q(self) -> torch.Tensor:
+        """Optimal discounted team action values ``[P, A·A, C]`` (joint action ``a0 * A + a1``).
+
+        One Bellman backup of :meth:`values`: the expected team reward of the joint move plus ``gamma``
+        times the optimal value of where it lands (QMDP averages these over a belief).
+        """
+        return self._joint_q(self._values)
+
+    def predict(self, belief: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Where a batch of distributions over joint states goes after one joint step, before any percept.
+
+        The factored step of the Bellman sweep, pushed forward: agent 0's move (to an intermediate pair),
+        agent 1's, then the labels, box statuses and automaton states read on the landing pair. No
+        state is dropped for entering the rejecting sink: the result sums to what ``belief`` sums to.
+
+        Args:
+            belief: float ``[B, P, C]``, one distribution over (pair, column) per row.
+            actions: long ``[B, 2]``, each row's joint action (agent 0's, agent 1's).
+
+        Returns:
+            float ``[B, P, C]``, the distribution after the step.
+
+        Raises:
+            ShapeError: ``belief`` or ``actions`` of another shape.
+            ConfigError: actions outside ``0..A-1``.
+
+        Examples:
+            >>> from torchrl_ltl.envs import Warehouse
+            >>> oracle = JointOracle(Warehouse("a . b\\n0 . 1"), gamma=0.9)
+            >>> start = torch.zeros(1, oracle.num_pairs, oracle.num_columns, dtype=torch.float64)
+            >>> start[(0, *oracle.initial_state())] = 1.0
+            >>> after = oracle.predict(start, torch.tensor([[0, 0]]))   # both agents try to go up
+            >>> int((after > 0).sum()), round(float(after.sum()), 6)   # 3 x 3 outcomes, 2 land alike
+            (8, 1.0)
+        """
+        num_p, num_c = self._values.shape
+        if belief.dim() != 3 or tuple(belief.shape[1:]) != (num_p, num_c):
+            raise ShapeError(
+                f"belief must have shape [B, {num_p}, {num_c}] (rows, pairs, columns), got {list(belief.shape)}."
+            )
+        if tuple(actions.shape) != (belief.shape[0], 2):
+            raise ShapeError(
+                f"actions must have shape [{belief.shape[0]}, 2] (rows, agents), got {list(actions.shape)}."
+            )
+        if actions.is_floating_point() or actions.dtype == torch.bool:
+            raise ConfigError(f"actions must hold integer action ids, got {actions.dtype}.")
+        if actions.numel() and (actions.min() < 0 or actions.max() >= self.num_actions):
+            raise ConfigError(f"actions must lie in 0..{self.num_actions - 1}, got {actions.unique().tolist()}.")
+        actions = actions.long()
+        mid = _push(belief, self._first, self._first_p.to(belief.dtype), actions[:, 0])
+        landed = _push(mid, self._second, self._second_p.to(belief.dtype), actions[:, 1]).flatten(1)
+        out = torch.zeros_like(landed).index_add_(1, self._landing, landed)
+        return out.view_as(belief)
+
     def initial_state(self) -> tuple[int, int]:
         """``(pair, column)`` after reset: agents on their start cells, boxes available, first labels read."""
         cells, box, z = self._reset_state()
@@ -432,6 +486,20 @@ def _sparse_rows(columns: torch.Tensor, weights: torch.Tensor, num_columns: int)
     with warnings.catch_warnings():  # CSR is "beta" in torch; its products here are ~20x faster than COO's
         warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta state")
         return matrix.coalesce().to_sparse_csr()
+
+
+def _push(belief: torch.Tensor, pairs: torch.Tensor, probs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """``[B, P, C]``: one agent's move of each row's ``action`` applied to ``belief`` (a stage of :meth:`predict`).
+
+    ``pairs`` / ``probs`` ``[P, A, M]`` are the stage's outcome pairs and probabilities; the column stays.
+    """
+    num_b, num_p, num_c = belief.shape
+    target = pairs[:, action].transpose(0, 1)  # [B, P, M]
+    weight = probs[:, action].transpose(0, 1)
+    source = belief[:, :, None, :] * weight[..., None]  # [B, P, M, C]
+    index = target[..., None].expand_as(source)
+    out = torch.zeros_like(belief)
+    return out.scatter_add_(1, index.reshape(num_b, -1, num_c), source.reshape(num_b, -1, num_c))
 
 
 def _stage_matrix(pairs: torch.Tensor, probs: torch.Tensor) -> torch.Tensor:
