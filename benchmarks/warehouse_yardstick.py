@@ -2,7 +2,8 @@
 
 Usage:
     python benchmarks/warehouse_yardstick.py [--episodes 512] [--steps 300] [--seed 12345] [--num-envs 64]
-        [--learned results/warehouse/marl_warehouse/seed0/metrics.json] [--out results/warehouse/team_yardstick.json]
+        [--learned results/warehouse/marl_warehouse/seed0/metrics.json] [--reevaluate]
+        [--out results/warehouse/team_yardstick.json]
 
 The ratio of the warehouse table divides by the joint oracle, which sees both agents' cells. Each agent's own
 POMDP depends on its partner's policy, so no single-agent yardstick exists; what is tractable is the
@@ -22,7 +23,8 @@ concentrated the belief is over every step of every episode (mean probability of
 state and of the most likely cell pair, fraction of steps with one joint state in the support or with
 probability ≥ 0.99 on one, mean support size, how often the most likely state is the true one); and, from
 ``--learned`` (a ``recipes/marl_warehouse.py`` ``metrics.json``, its ``final`` evaluation), the learned
-agents' figures and their ratio to the yardstick.
+agents' figures and their ratio to the yardstick; with ``--reevaluate``, the same agents (the run's
+``model.pt``, greedy) scored again on this script's episodes, a paired comparison on the same draws.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ import torch
 
 from torchrl_ltl.envs import Warehouse, make_warehouse_env, warehouse_automaton
 from torchrl_ltl.evaluation import JointOracle, TeamBeliefPolicy, evaluate_agents
+from torchrl_ltl.modules import AgentwisePolicy, make_agent_q_actors
+from torchrl_ltl.training import WarehouseConfig, load_config, make_warehouse_stack
 
 REWARD_MODE, REWARD = "redesign", 10.0
 #: Support of a belief: joint states with more probability than this.
@@ -92,6 +96,27 @@ def _scored(out: dict, seconds: float) -> dict:
     return {k: out[k] for k in keys} | {"seconds": round(seconds, 2)}
 
 
+def _reevaluate(record: dict, weights: Path, world: Warehouse, ldgba, exact: dict, args) -> tuple[dict, float]:
+    """The recorded run's greedy agents (its ``model.pt``) scored by ``evaluate_agents`` on these episodes."""
+    saved = record["config"]
+    config = load_config({"env": saved["env"], "network": saved["network"]}, WarehouseConfig)
+    env_cfg = config.env
+    ours = (None, REWARD, REWARD_MODE, world.grid.move_success, world.grid.observe_correct)
+    theirs = (env_cfg.task, env_cfg.reward, str(env_cfg.reward_mode), env_cfg.move_success, env_cfg.observe_correct)
+    if ours != theirs:
+        raise SystemExit(f"the recorded run's (task, reward, reward mode, noise) {theirs} are not this script's {ours}")
+    env = make_warehouse_stack(config.env, world, ldgba, num_envs=args.num_envs, seed=args.seed)
+    actors = make_agent_q_actors(env, group="agents", message=config.network.message, **config.network.sizes())
+    for actor, state in zip(actors, torch.load(weights, weights_only=False)["actors"], strict=True):
+        actor.load_state_dict(state)
+    start = time.perf_counter()
+    out = evaluate_agents(
+        env, AgentwisePolicy(actors, group="agents"), episodes=args.episodes, steps=args.steps, seed=args.seed,
+        oracle=exact,
+    )  # fmt: skip
+    return out, time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=512)
@@ -102,6 +127,11 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--learned", default="results/warehouse/marl_warehouse/seed0/metrics.json")
     parser.add_argument("--out", default="results/warehouse/team_yardstick.json")
+    parser.add_argument(
+        "--reevaluate",
+        action="store_true",
+        help="also run the learned agents (model.pt beside --learned) on this script's episodes",
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -171,6 +201,19 @@ def main() -> None:
         else:
             line += f" over {final['steps']} steps, not {args.steps}: no ratios"
         print(line)
+        if args.reevaluate:
+            again, took = _reevaluate(record, path.parent / "model.pt", world, ldgba, exact, args)
+            learned["reevaluated"] = _scored(again, took) | {
+                "ratio_to_yardstick": again["return_mean"] / yardstick["return_mean"],
+                "delivered_ratio_to_yardstick": sum(again["delivered"]) / sum(yardstick["delivered"]),
+            }
+            print(
+                f"  learned, run again on these episodes: boxes delivered {_per_agent(again, n)}, team return "
+                f"{again['return_mean']:.2f}; to the joint oracle {again['ratio_to_oracle']:.3f} (delivered "
+                f"{again['delivered_ratio']:.3f}); to the team yardstick "
+                f"{learned['reevaluated']['ratio_to_yardstick']:.3f} (delivered "
+                f"{learned['reevaluated']['delivered_ratio_to_yardstick']:.3f}), {took:.1f} s"
+            )
     elif path is not None:
         print(f"  no learned metrics at {path}: the learned row is left out")
 
