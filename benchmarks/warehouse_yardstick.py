@@ -20,8 +20,9 @@ so that the learned policy, the yardstick and the joint oracle's policy (also ru
 episodes) meet the same draws. Printed and written to ``--out``: boxes delivered per agent (mean ± standard
 error), team return, collisions, trap rate, seconds; the ratios to the joint oracle's exact expectation; how
 concentrated the belief is over every step of every episode (mean probability of the most likely joint
-state and of the most likely cell pair, fraction of steps with one joint state in the support or with
-probability ≥ 0.99 on one, mean support size, how often the most likely state is the true one); and, from
+state, of the most likely cell pair and of the most likely box and automaton column, fraction of steps with
+one joint state in the support or with probability ≥ 0.99 on one, mean support size, how often the most
+likely state is the true one); and, from
 ``--learned`` (a ``recipes/marl_warehouse.py`` ``metrics.json``, its ``final`` evaluation), the learned
 agents' figures and their ratio to the yardstick; with ``--reevaluate``, the same agents (the run's
 ``model.pt``, greedy) scored again on this script's episodes, a paired comparison on the same draws.
@@ -69,6 +70,7 @@ class Concentration:
         stats = {
             "mean_max_prob": top,
             "mean_max_pair_prob": probs.sum(-1).amax(-1),
+            "mean_max_column_prob": probs.sum(1).amax(-1),
             "single_state": (support == 1).double(),
             "max_prob_at_least_0.99": (top >= 0.99).double(),
             "mean_support": support.double(),
@@ -169,7 +171,8 @@ def main() -> None:
         )
     print(
         f"  team belief over {belief['steps_seen']:,} steps: mean max probability {belief['mean_max_prob']:.4f} "
-        f"(cell pair {belief['mean_max_pair_prob']:.4f}), one state {belief['single_state']:.3f} of steps, "
+        f"(cell pair {belief['mean_max_pair_prob']:.4f}, boxes and automata {belief['mean_max_column_prob']:.4f}), "
+        f"one state {belief['single_state']:.3f} of steps, "
         f"max >= 0.99 {belief['max_prob_at_least_0.99']:.3f}, mean support {belief['mean_support']:.2f} states, "
         f"mode = true state {belief['mode_is_true_state']:.3f}, mean probability of the true state "
         f"{belief['true_state_prob']:.4f}"
