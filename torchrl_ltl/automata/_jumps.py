@@ -8,7 +8,11 @@ All rest on language inclusion between deterministic-part states (:func:`._inclu
   and no strategy wins more often than the formula holds. States that then differ in nothing merge;
 * an initial-part state ``q`` with a jump ``q -> t`` and ``L(q) ⊆ L(t)`` (so ``L(q) = L(t)``) is replaced by
   ``t``: from ``t``, which is deterministic, a run accepts exactly the words of ``L(q)``, as the best
-  strategy from ``q`` does.
+  strategy from ``q`` does;
+* a jump ``q -> d`` from a state that reads every letter back to itself, into a state ``d`` that reads every
+  letter to one state ``u`` without marks, becomes ``q -> u``: a run that jumped to ``d`` before a letter now
+  reads the letter in ``q`` and jumps to ``u`` after it, the same run one state shorter; a strategy decides
+  the same jump one step later, with more information, so it wins at least as often.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import numpy as np
 from ._inclusion import det_part_inclusion
 from ._tables import ClassTables
 
-__all__ = ["drop_dominated_jumps", "add_covered_jumps", "absorb_into_jump_targets"]
+__all__ = ["drop_dominated_jumps", "add_covered_jumps", "absorb_into_jump_targets", "postpone_jumps"]
 
 
 def _simulation(t: ClassTables) -> np.ndarray:
@@ -119,3 +123,27 @@ def absorb_into_jump_targets(t: ClassTables) -> ClassTables:
         return t
     eps = [list(row) for row in t.eps]
     return ClassTables(t.alphabet, target[t.delta], t.marks, eps, t.det, int(target[t.initial]), t.num_sets)
+
+
+def postpone_jumps(t: ClassTables) -> ClassTables:
+    """Move the jumps of every state that loops on every letter past targets with one successor on every letter.
+
+    A target ``d`` whose letters all lead to ``u`` without marks accepts ``Σ·L(u)``; from a state ``q`` that
+    reads every letter back to ``q``, jumping to ``u`` one letter later accepts the same words. Repeated while
+    the new target again has one successor (at most once per state, so a loop of such states ends it).
+    ``d`` disappears when nothing else leads to it.
+    """
+    waits = (t.delta == t.delta[:, :1]).all(1) & (t.marks == 0).all(1) & t.det
+    ones = waits & (t.delta[:, 0] != np.arange(t.num_states))
+    loops = (t.delta == np.arange(t.num_states)[:, None]).all(1)
+    eps = [list(row) for row in t.eps]
+    for q in np.flatnonzero(loops & ~t.det).tolist():
+        row = []
+        for d in eps[q]:
+            for _ in range(t.num_states):
+                if not ones[d]:
+                    break
+                d = int(t.delta[d, 0])
+            row.append(d)
+        eps[q] = sorted(set(row))
+    return t if eps == t.eps else _with_eps(t, eps)

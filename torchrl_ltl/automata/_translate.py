@@ -15,7 +15,9 @@ win get the ε-jump reductions of :mod:`._jumps`, which rest on exact language i
 deterministic states (:mod:`._inclusion`), and jumps wherever Spot shows that an initial-part state
 includes a target's language (:mod:`._included_jumps`, within one allowance of complement states per
 translation; kept when certified), and then language-equivalent deterministic-part states are merged
-wherever every state keeps its language (:mod:`._merge`; kept when certified). A conjunction with a
+wherever every state keeps its language (:mod:`._merge`; kept when certified), and jumps from a state that
+loops on every letter are postponed past targets that only wait a letter (:func:`._jumps.postpone_jumps`). A
+conjunction with a
 disjunction of safety formulas among its conjuncts is also distributed over it and translated as the union of
 the disjuncts' LDGBAs (:mod:`._union`). Last, for a formula with a
 small deterministic Büchi automaton, Spot's SAT-based minimiser looks for a smaller one
@@ -33,7 +35,7 @@ from ._budget import Budget
 from ._gfm import gfm_certificate
 from ._included_jumps import Allowance, add_included_jumps
 from ._inclusion import det_part_inclusion
-from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps
+from ._jumps import absorb_into_jump_targets, add_covered_jumps, drop_dominated_jumps, postpone_jumps
 from ._master import from_master_theorem
 from ._merge import distinct_languages, merge_equivalent_states
 from ._minimal_dba import minimal_dba
@@ -97,12 +99,12 @@ def _rank(t: ClassTables) -> tuple[int, int, int]:
 
 
 def _shrink(t: ClassTables, allowance: Allowance) -> ClassTables:
-    """Drop dominated jumps; add covered jumps, merge what became equal and drop again; absorb initial-part
-    states into equivalent jump targets (each step kept if smaller; a result of :func:`add_included_jumps`
-    only if certified good for MDPs)."""
+    """Postpone jumps past one-successor targets; drop dominated jumps; add covered jumps, merge what became equal
+    and drop again; absorb initial-part states into equivalent jump targets (each step kept if smaller; a result
+    of :func:`add_included_jumps` only if certified good for MDPs)."""
     best = t
     included = functools.partial(add_included_jumps, allowance=allowance)
-    for step in (drop_dominated_jumps, add_covered_jumps, included, absorb_into_jump_targets):
+    for step in (postpone_jumps, drop_dominated_jumps, add_covered_jumps, included, absorb_into_jump_targets):
         candidate = step(best)
         if candidate is best or (candidate.delta is best.delta and candidate.eps == best.eps):
             continue
@@ -246,9 +248,13 @@ def ldgba_tables_from_formula(
 
 
 def _with_merges(tables: ClassTables) -> ClassTables:
-    """``tables`` with its language-equivalent deterministic-part states merged, where that is smaller and certified."""
-    merged = merge_equivalent_states(tables)
-    return merged if _rank(merged) < _rank(tables) and _certified(merged) else tables
+    """``tables`` with its language-equivalent deterministic-part states merged, then its jumps postponed past the
+    one-successor targets the merges left, each where that is smaller and certified."""
+    for step in (merge_equivalent_states, lambda t: reduce_tables(postpone_jumps(t))):
+        candidate = step(tables)
+        if _rank(candidate) < _rank(tables) and _certified(candidate):
+            tables = candidate
+    return tables
 
 
 def _union_of_disjuncts(
