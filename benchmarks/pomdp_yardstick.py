@@ -20,8 +20,9 @@ state, as the learner with a q history does, never the state or the label) gets:
   may fall a little below the PBVI value it would otherwise exceed.
 
 ``S×Z`` is the hidden part of the product: world states × extended automaton states. The warehouse is not
-a PL-POMDP of one agent (two agents, boxes, collisions; each agent's POMDP depends on the partner's policy),
-and its joint product with both agents' beliefs is beyond exact belief methods here; its row says so.
+a PL-POMDP of one agent (two agents, boxes, collisions; each agent's POMDP depends on the partner's policy):
+its row says so, and its yardstick is the team's, the exact belief over the joint product from both agents'
+pooled percepts (``benchmarks/warehouse_yardstick.py``).
 """
 
 from __future__ import annotations
@@ -159,8 +160,9 @@ def warehouse_row() -> dict:
         "world": "warehouse (two agents)",
         "skipped": (
             f"not a single-agent PL-POMDP: the joint product has {cells * (cells - 1):,} cell pairs × box and "
-            "automaton states, and a belief over it per agent needs the partner's policy; exact belief bounds "
-            "are out of reach here (each agent's POMDP alone is not defined without fixing the partner)."
+            "automaton states, and a belief over it per agent needs the partner's policy (each agent's POMDP "
+            "alone is not defined without fixing the partner); the team's yardstick, QMDP on the exact belief "
+            "from both agents' pooled percepts, is benchmarks/warehouse_yardstick.py."
         ),
     }
 
