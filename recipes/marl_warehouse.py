@@ -13,7 +13,8 @@ steps the batched warehouse stack with ``AgentwisePolicy`` over both; one replay
 transitions (per-agent entries under ``("agents", ...)``, the shared done at the root); each agent has its
 own ``DQNLearner`` (loss, target network, optimiser), fed its slice of every sample. Greedy evaluations on
 fixed seeds report the boxes delivered per agent per episode, collisions, and the ratio to the joint oracle
-(value iteration on the fully observable joint product).
+(value iteration on the fully observable joint product); the final one also the ratio to the team yardstick
+(``TeamBeliefPolicy``: QMDP over the exact belief of both agents' pooled percepts, on the same episodes).
 
 Every hyper-parameter, its default and its range is in ``torchrl_ltl.training.WarehouseConfig`` (the schema
 of ``recipes/config/marl_warehouse.yaml``). The run folder ``runs/<name>/seed<seed>`` receives
@@ -35,7 +36,7 @@ import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
 
-from torchrl_ltl.evaluation import JointOracle, evaluate_agents
+from torchrl_ltl.evaluation import JointOracle, TeamBeliefPolicy, evaluate_agents
 from torchrl_ltl.evaluation.plots import plot_reward_curves
 from torchrl_ltl.evaluation.warehouse_paths import plot_agent_paths, record_agent_paths
 from torchrl_ltl.modules import AgentwisePolicy, agent_transitions, make_agent_q_actors, make_egreedy_module
@@ -58,7 +59,7 @@ from torchrl_ltl.training import (
 
 GROUP = "agents"
 #: The evaluation metrics printed after each evaluation and in the final summary line.
-SUMMARY = ("delivered", "oracle_delivered", "delivered_ratio", "collisions")
+SUMMARY = ("delivered", "oracle_delivered", "delivered_ratio", "delivered_ratio_to_yardstick", "collisions")
 
 
 def train(cfg: DictConfig) -> dict:
@@ -79,7 +80,7 @@ def train(cfg: DictConfig) -> dict:
     eval_env = make_env(num_envs=min(config.eval.num_envs, config.eval.episodes), seed=config.eval.seed)
 
     # Exact optimum of the fully observable joint product (same task, reward, discount, episode length).
-    oracle = None
+    joint = oracle = None
     if config.eval.oracle:
         with torch_threads(1):  # thousands of small sparse products: extra threads only slow them down
             joint = JointOracle(world, ldgba, gamma=gamma, reward=config.env.reward,
@@ -120,9 +121,20 @@ def train(cfg: DictConfig) -> dict:
 
     # Outputs: the final evaluation (held-out episodes of the best evaluated policies), models, metrics, figures.
     final, final_last = trainer.final_evaluation()
+    # The team yardstick on the same held-out episodes: QMDP over the exact belief of both agents' pooled percepts,
+    # what a team that shares everything it perceives reaches (eval.yardstick).
+    yardstick = None
+    if final is not None and joint is not None and config.eval.yardstick is not False:
+        with torch_threads(1):
+            yardstick = evaluate_agents(eval_env, TeamBeliefPolicy(joint), episodes=config.eval.final_episodes,
+                                        steps=max_steps, seed=config.eval.final_seed, oracle=oracle)  # fmt: skip
+        if sum(yardstick["delivered"]) > 0:
+            final["delivered_ratio_to_yardstick"] = sum(final["delivered"]) / sum(yardstick["delivered"])
+        if yardstick["return_mean"] > 0:
+            final["ratio_to_yardstick"] = final["return_mean"] / yardstick["return_mean"]
     torch.save({"actors": [actor.state_dict() for actor in actors], "config": run.record}, run.run_dir / "model.pt")
     metrics = {
-        "name": config.name, "seed": config.seed, "config": run.record, "oracle": oracle,
+        "name": config.name, "seed": config.seed, "config": run.record, "oracle": oracle, "yardstick": yardstick,
         **{k: result.progress[k] for k in ("frames", "episodes", "updates")}, "train_seconds": result.train_seconds,
         "eval_seconds": result.progress["eval_seconds"], "final": final, "final_last": final_last, "best": result.best,
         "resumes": result.resumes,

@@ -336,10 +336,10 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"loss\.shaping",
     ),
     (
-        "warehouse config eval.yardstick=true",
-        lambda: load_config({"eval": {"yardstick": True}}, WarehouseConfig),
+        "warehouse config eval.yardstick=true without the oracle",
+        lambda: load_config({"eval": {"yardstick": True, "oracle": False}}, WarehouseConfig),
         ConfigError,
-        r"eval\.yardstick=true: the warehouse has no belief yardstick",
+        r"eval\.yardstick=true with eval\.oracle=false",
     ),
     (
         "config eval.yardstick=true without the oracle",

@@ -84,6 +84,11 @@ def test_smoke_run(marl, make_cfg, tmp_path):
     exact = JointOracle(gamma=0.99).expected(32)  # the same world, task, reward and discount
     assert final["oracle_delivered"] == pytest.approx(exact["delivered"])
     assert final["ratio_to_oracle"] == pytest.approx(final["return_mean"] / exact["return_mean"])
+    # The team yardstick on the same 4 held-out episodes; the pooled belief delivers boxes within 32 steps.
+    yardstick = metrics["yardstick"]
+    assert yardstick["episodes"] == 4 and yardstick["steps"] == 32 and sum(yardstick["delivered"]) > 0
+    assert final["delivered_ratio_to_yardstick"] == pytest.approx(sum(final["delivered"]) / sum(yardstick["delivered"]))
+    assert final["ratio_to_yardstick"] == pytest.approx(final["return_mean"] / yardstick["return_mean"])
     on_disk = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert on_disk["final"]["delivered"] == list(final["delivered"]) and on_disk["config"]["name"] == "marl_warehouse"
     saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actors"]
@@ -91,6 +96,11 @@ def test_smoke_run(marl, make_cfg, tmp_path):
     assert any(not torch.equal(saved[0][k], saved[1][k]) for k in saved[0])  # two networks, not one shared
     for figure in ("reward_curve.png", "paths.png"):
         assert (tmp_path / "run" / figure).stat().st_size > 10_000
+
+
+def test_no_yardstick_when_switched_off(marl, make_cfg):
+    metrics = marl.train(make_cfg("eval.oracle=true", "eval.yardstick=false"))
+    assert metrics["yardstick"] is None and "ratio_to_yardstick" not in metrics["final"]
 
 
 def test_resume_continues_both_agents(marl, make_cfg, tmp_path):

@@ -425,8 +425,9 @@ class EvalConfig:
     stop_ratio: Optional[float] = knob(None, low=0, open_low=True)  # stop at the first evaluation scoring this
     oracle: bool = True  # value iteration for the ratio to the fully observable optimum
     # ratio_to_yardstick: the return of the QMDP policy over the exact belief (what an agent seeing observations,
-    # its moves and q reaches) on the final evaluation's episodes; null: where the exact belief is tractable (small
-    # products, ε-jumps chosen by the agent) | true: always (an error where it is not) | false: never
+    # its moves and q reaches; the warehouse: the team's, over both agents' pooled percepts) on the final evaluation's
+    # episodes; null: where the exact belief is tractable (small products, ε-jumps chosen by the agent; the
+    # warehouse) | true: always (an error where it is not) | false: never
     yardstick: Optional[bool] = None
 
     def check(self, prefix: str) -> None:
@@ -669,11 +670,6 @@ class WarehouseConfig(ExperimentConfig):
                     f"loss.{key}={getattr(self.loss, key)}: the warehouse agents have no recurrent memory and "
                     f"learn from single transitions; drop loss.{key}."
                 )
-        if self.eval.yardstick:
-            raise ConfigError(
-                "eval.yardstick=true: the warehouse has no belief yardstick (each agent's POMDP depends on its "
-                "partner's policy); its ratio is to the joint oracle. Drop eval.yardstick."
-            )
         if self.outputs.path_steps is not None and self.outputs.path_steps > self.env.max_steps:
             raise ConfigError(
                 f"outputs.path_steps={self.outputs.path_steps} exceeds env.max_steps={self.env.max_steps}, where "
