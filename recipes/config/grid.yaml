@@ -4,8 +4,9 @@
 #   - 200-move training episodes: more starts, and the reward of a round reaches the start states sooner;
 #     evaluations keep the paper's length (eval.steps: null), so ratios are to the oracle of that length;
 #   - 5-step returns: the reward of a or b propagates five states per update instead of one;
-#   - soft target updates (tau 0.005) instead of a copy every 250 updates: with 1-step returns and the copies,
-#     the greedy policy fell from 0.9 to near 0 and back between evaluations;
+#   - soft target updates (tau 0.02) instead of a copy every 250 updates: with 1-step returns and the copies,
+#     the greedy policy fell from 0.9 to near 0 and back between evaluations; with tau 0.005 the target lagged
+#     the online network by about 200 updates, and learning took off 40,000-180,000 frames later;
 #   - batches of 512: the rare transitions into the trap are in every batch, so the trap rate keeps falling;
 #   - ε reaches 0.05 after 100,000 frames, whatever the run's length;
 #   - evaluations of 128 episodes: they choose the policy that is reported;
@@ -28,7 +29,7 @@ buffer:
 loss:
   n_steps: 5
   target_update: soft
-  tau: 0.005
+  tau: 0.02
   sink_penalty: 5.0
 eval:
   interval_frames: 20_480
