@@ -18,3 +18,8 @@ env:
   epsilon_prob: 0.05       # the paper's jump probability
   history: q
   history_size: 5          # paper: k = 5 for Task 1
+loss:
+  # the grid's soft target updates at the slower tau of before: the env's random jumps make the targets noisy, and
+  # with grid.yaml's 0.02 seeds 0-2 finished at 0.757, 0.716 and 0.627 of the oracle (0.908, 0.903, 0.804 with
+  # this; RESULTS.md, Grid worlds)
+  tau: 0.005
