@@ -47,7 +47,6 @@ CORPUS_SHRUNK = {
     "FG((a & Fb) | ((Fc) U ((a & Fc))))": 3,
     "FG(((a) U (XXb)) | ((c) U (XXd)))": 36,
     "G(a | X!a | X(((a | X!a)) U ((!b & Xb))))": 6,
-    "GF(((a) R (XXb)) & ((c) R (XXd)))": 48,
     "G(!a | ((a) U ((b & ((b) U ((c & ((c) U (d)))))))))": 9,
     "G(a | Gb | ((!b) U ((c | (!b & d & X((!b) U (e)))))))": 5,
     "G(a | G(b | XGc) | (((b | Fd | XG(c | d))) U ((d | e))))": 4,

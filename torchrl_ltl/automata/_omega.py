@@ -79,7 +79,7 @@ class OmegaAutomaton:
         return self.acceptance[0][1]
 
     def is_deterministic_state(self, q: int) -> bool:
-        return all(len(row) <= 1 for row in self.succ[q])
+        return max(map(len, self.succ[q]), default=0) <= 1
 
     def successors(self, q: int) -> set[int]:
         return {dst for row in self.succ[q] for dst, _ in row}

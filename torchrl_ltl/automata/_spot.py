@@ -100,11 +100,9 @@ def bdd_letters(cond: buddy.bdd, var_bit: dict[int, int], num_aps: int, memo: di
             stack.append((buddy.bdd_high(node), fixed | bit, value | bit))
         parts = []
         for fixed, value in cubes:
-            letters = np.array([value], np.int64)
-            for i in range(num_aps):
-                if not fixed >> i & 1:
-                    letters = np.concatenate([letters, letters | (1 << i)])
-            parts.append(letters)
+            free = np.array([1 << i for i in range(num_aps) if not fixed >> i & 1], np.int64)
+            choices = (np.arange(1 << free.size, dtype=np.int64)[:, None] >> np.arange(free.size)) & 1
+            parts.append(value + choices @ free)  # every setting of the free propositions
         memo[key] = np.sort(np.concatenate(parts)) if parts else np.zeros(0, np.int64)
     return memo[key]
 

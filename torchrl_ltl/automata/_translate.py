@@ -250,8 +250,12 @@ def ldgba_tables_from_formula(
 def _with_merges(tables: ClassTables) -> ClassTables:
     """``tables`` with its language-equivalent deterministic-part states merged, then its jumps postponed past the
     one-successor targets the merges left, each where that is smaller and certified."""
-    for step in (merge_equivalent_states, lambda t: reduce_tables(postpone_jumps(t))):
+    for step in (merge_equivalent_states, postpone_jumps):
         candidate = step(tables)
+        if candidate is tables:
+            continue
+        if step is postpone_jumps:
+            candidate = reduce_tables(candidate)
         if _rank(candidate) < _rank(tables) and _certified(candidate):
             tables = candidate
     return tables
