@@ -250,15 +250,16 @@ def ldgba_tables_from_formula(
 def _with_merges(tables: ClassTables) -> ClassTables:
     """``tables`` with its language-equivalent deterministic-part states merged, then its jumps postponed past the
     one-successor targets the merges left, each where that is smaller and certified."""
-    for step in (merge_equivalent_states, postpone_jumps):
-        candidate = step(tables)
-        if candidate is tables:
-            continue
-        if step is postpone_jumps:
-            candidate = reduce_tables(candidate)
-        if _rank(candidate) < _rank(tables) and _certified(candidate):
-            tables = candidate
-    return tables
+    tables = _if_better(tables, merge_equivalent_states(tables))
+    postponed = postpone_jumps(tables)
+    return tables if postponed is tables else _if_better(tables, reduce_tables(postponed))
+
+
+def _if_better(tables: ClassTables, candidate: ClassTables) -> ClassTables:
+    """``candidate`` where it ranks below ``tables`` and is certified good for MDPs, else ``tables``."""
+    if candidate is tables:
+        return tables
+    return candidate if _rank(candidate) < _rank(tables) and _certified(candidate) else tables
 
 
 def _union_of_disjuncts(
