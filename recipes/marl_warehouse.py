@@ -102,7 +102,8 @@ def train(cfg: DictConfig) -> dict:
     agent_keys = [*actors[0].in_keys, "action_mask"]
     keys = [(GROUP, k) for k in agent_keys] + [("next", GROUP, k) for k in agent_keys]
     keys += [(GROUP, "action"), ("next", GROUP, "reward"), *[("next", k) for k in ("done", "terminated", "truncated")]]
-    buffer, store = make_replay_buffer(config.buffer, keys=keys, gamma=gamma, device=config.device)
+    buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=gamma,
+                                       reward_key=(GROUP, "reward"), device=config.device)  # fmt: skip
     learners = [DQNLearner(actor, config.loss, config.optim, select=partial(agent_transitions, agent=i, group=GROUP))
                 for i, actor in enumerate(actors)]  # fmt: skip
     collector = make_collector(train_envs, explore, config.collector, device=config.device, env=train_env)

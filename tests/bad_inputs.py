@@ -268,6 +268,12 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         ConfigError,
         r"env\.reward=nan",
     ),
+    (
+        "config optim.lr_end above optim.lr",
+        lambda: load_config({"optim": {"lr": 1e-3, "lr_end": 1e-2}}, DQNConfig),
+        ConfigError,
+        r"optim\.lr_end=0\.01 exceeds optim\.lr=0\.001",
+    ),
     ("config unknown key", lambda: load_config({"optim": {"lrr": 1}}, DQNConfig), ConfigError, r"Key 'lrr' not in"),
     (
         "config collector.workers=2 with sync",

@@ -124,6 +124,21 @@ def test_resume_continues_both_agents(marl, make_cfg, tmp_path):
         marl.train(make_cfg())
 
 
+def test_n_step_returns_and_learning_rate_decay(marl, make_cfg, tmp_path):
+    marl.train(make_cfg("loss.n_steps=3", "optim.lr_end=1e-4"))
+    _, learners = _learners(tmp_path)
+    # The first batch's last 3 steps wait for the next one, so only the second batch reaches learning_starts.
+    assert _adam_steps(learners) == [{2}, {2}]
+    assert [learner["optimizer"]["param_groups"][0]["lr"] for learner in learners] == [1e-4, 1e-4]  # at the end
+    marl.train(make_cfg(f"run_dir={tmp_path / 'one_step'}"))
+    one_step = RunCheckpoint.read(RunCheckpoint.newest_usable(tmp_path / "one_step"), "learners")["learners"]
+    differs = [
+        any(not torch.equal(value, other["loss"][key]) for key, value in learner["loss"].items())
+        for learner, other in zip(learners, one_step, strict=True)
+    ]
+    assert differs == [True, True]  # same seed and batches: only the 3-step targets and the rate tell them apart
+
+
 def test_resume_without_checkpoint(marl, make_cfg):
     with pytest.raises(ConfigError, match="resume=true but there is no checkpoint"):
         marl.train(make_cfg("resume=true"))

@@ -1,4 +1,5 @@
-"""DQNLearner: updates, and a state that restores networks, optimiser, target counter and the configured lr."""
+"""DQNLearner: updates, a state that restores networks, optimiser, target counter and the configured lr, and the
+learning-rate schedule."""
 
 from __future__ import annotations
 
@@ -9,12 +10,12 @@ from torchrl_ltl.modules import make_q_actor
 from torchrl_ltl.training import DQNLearner, LossConfig, OptimConfig
 
 
-def _learner(lr: float = 1e-3) -> tuple[DQNLearner, torch.Tensor]:
+def _learner(lr: float = 1e-3, **optim) -> tuple[DQNLearner, torch.Tensor]:
     torch.manual_seed(0)
     env = make_product_env(paper_gridworld("task"), "GF(a & F b) & G !c", num_envs=8, seed=0)
     actor = make_q_actor("dual_lstm", env)
     batch = env.rollout(6, actor, break_when_any_done=False).reshape(-1)
-    return DQNLearner(actor, LossConfig(gamma=0.99), OptimConfig(lr=lr)), batch
+    return DQNLearner(actor, LossConfig(gamma=0.99), OptimConfig(lr=lr, **optim)), batch
 
 
 def test_update_and_restore():
@@ -31,3 +32,18 @@ def test_update_and_restore():
     assert [g["lr"] for g in fresh.optimizer.param_groups] == [0.5]
     for key, value in learner.loss.state_dict().items():
         assert torch.equal(value, fresh.loss.state_dict()[key]), key
+
+
+def test_learning_rate_schedule():
+    learner, batch = _learner(lr=1e-3, lr_end=1e-4, lr_decay_fraction=0.25)
+    rates = [learner.follow_schedule(frames, 1000) for frames in (0, 750, 875, 1000, 2000)]
+    assert rates == [1e-3, 1e-3, 5.5e-4, 1e-4, 1e-4]  # constant, then linear over the last quarter, then held
+    assert [g["lr"] for g in learner.optimizer.param_groups] == [1e-4]
+    before = [p.detach().clone() for p in learner.loss.value_network_params.values(True, True)]
+    learner.update(batch)  # Adam's first step moves each weight by about the learning rate
+    after = learner.loss.value_network_params.values(True, True)
+    step = max((p - b).abs().max() for p, b in zip(after, before, strict=True))
+    assert 0 < step <= 1.5e-4
+
+    constant, _ = _learner(lr=1e-3)
+    assert constant.follow_schedule(1000, 1000) == 1e-3

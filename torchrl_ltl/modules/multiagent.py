@@ -29,8 +29,9 @@ from .message_q_net import MessageDualLSTMQNet
 
 __all__ = ["AgentwisePolicy", "agent_transitions", "make_agent_q_actors"]
 
-#: The shared entries of a multi-agent transition, kept at the root by the env.
-SHARED_KEYS = ("done", "terminated", "truncated")
+#: The shared entries of a multi-agent transition, kept at the root by the env, and the number of steps an n-step
+#: sample spans (TorchRL's MultiStepTransform, read by the loss's discount).
+SHARED_KEYS = ("done", "terminated", "truncated", "steps_to_next_obs")
 
 
 def make_agent_q_actors(
@@ -213,9 +214,10 @@ def agent_transitions(
 
     The root holds the agent's entries of ``tensordict[group]`` and ``"next"`` those of
     ``tensordict["next", group]`` (batch ``[*B]``, the agent dim indexed away), plus the shared
-    ``shared_keys`` of the root and of ``"next"`` (the env's one done, each ``[*B, 1]``), so the loss reads
-    ``"action"``, ``("next", "reward")``, ``("next", "done")``, ``("next", "terminated")`` and the actor's
-    inputs with its default keys. The tensors are views of ``tensordict``'s.
+    ``shared_keys`` of the root and of ``"next"`` where present (the env's one done, each ``[*B, 1]``; an
+    n-step sample's ``"steps_to_next_obs"``), so the loss reads ``"action"``, ``("next", "reward")``,
+    ``("next", "done")``, ``("next", "terminated")``, the n-step discount and the actor's inputs with its
+    default keys. The tensors are views of ``tensordict``'s.
 
     Args:
         tensordict: transitions with batch ``[*B]``, e.g. a replay-buffer sample.

@@ -7,6 +7,7 @@ from collections.abc import Callable, Sequence
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose, MultiStepTransform
 
@@ -66,6 +67,7 @@ def make_replay_buffer(
     keys: Sequence,
     n_steps: int = 1,
     gamma: float,
+    reward_key: NestedKey = "reward",
     device: torch.device | str = "cpu",
     shaping: AutomatonShaping | None = None,
     sink_penalty: float = 0.0,
@@ -74,8 +76,9 @@ def make_replay_buffer(
     """The replay buffer of ``keys`` and the function that turns a collector batch into what it stores.
 
     One-step transitions are stored flat; n-step returns (TorchRL's :class:`~torchrl.envs.MultiStepTransform`
-    on the buffer) need each env's row kept in time order, so the storage is then ``[time, env]``, and a sample
-    whose n steps end in a termination is marked terminated (:class:`NStepTermination`). With
+    on the buffer, summing the ``("next", reward_key)`` entries: one per agent in the warehouse) need each env's
+    row kept in time order, so the storage is then ``[time, env]``, and a sample whose n steps end in a
+    termination is marked terminated (:class:`NStepTermination`). With
     ``shaping`` the automaton state is stored too and the samples are shaped (after the n-step sums); with
     ``sink_penalty`` the samples that enter the rejecting sink pay it (:class:`SinkPenalty`, after those).
 
@@ -104,7 +107,9 @@ def make_replay_buffer(
         storage=LazyTensorStorage(max(1, cfg.size // per_item), ndim=2 if multi_step else 1, device=device),
         batch_size=max(1, cfg.batch_size // per_item),
         # The samples whose n steps end in a termination are marked terminated (NStepTermination).
-        transform=Compose(MultiStepTransform(n_steps, gamma), NStepTermination()) if multi_step else None,
+        transform=Compose(MultiStepTransform(n_steps, gamma, reward_keys=[reward_key]), NStepTermination())
+        if multi_step
+        else None,
     )
     keys = list(keys)
     if shaping is not None:

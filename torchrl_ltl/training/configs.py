@@ -404,6 +404,30 @@ class OptimConfig:
     lr: float = knob(1.0e-3, low=0, open_low=True)  # Adam learning rate (paper 1e-3)
     max_grad_norm: Optional[float] = knob(10.0, low=0, open_low=True)  # gradient-norm clipping; null: none
     updates_per_batch: int = knob(8, low=1)  # gradient steps per collector batch
+    # the learning rate at the run's last frame, reached linearly from optim.lr over the last lr_decay_fraction of
+    # collector.total_frames (a function of the frames, like ε, so a resumed run continues it); null: constant
+    lr_end: Optional[float] = knob(None, low=0)
+    lr_decay_fraction: float = knob(0.5, low=0, high=1, open_low=True)  # the part of the run that lr_end decays over
+
+    def check(self, prefix: str) -> None:
+        if self.lr_end is not None and self.lr_end > self.lr:
+            raise ConfigError(
+                f"{prefix}.lr_end={self.lr_end} exceeds {prefix}.lr={self.lr}; the schedule only decreases the "
+                f"learning rate: set {prefix}.lr_end <= {self.lr}, or null for a constant one."
+            )
+
+    def learning_rate(self, frames: int, total_frames: int) -> float:
+        """The learning rate after ``frames`` of ``total_frames`` collected frames.
+
+        Examples:
+            >>> OptimConfig(lr=1e-3, lr_end=1e-4, lr_decay_fraction=0.5).learning_rate(75, 100)
+            0.00055
+        """
+        if self.lr_end is None:
+            return self.lr
+        start = total_frames * (1.0 - self.lr_decay_fraction)
+        progress = min(max((frames - start) / (total_frames - start), 0.0), 1.0)
+        return (1.0 - progress) * self.lr + progress * self.lr_end
 
 
 @dataclass

@@ -71,7 +71,7 @@ class DQNLearner:
         else:
             self.target_updater = SoftUpdate(self.loss, tau=loss.tau)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=optim.lr)
-        self.lr, self.max_grad_norm = optim.lr, optim.max_grad_norm
+        self.optim, self.lr, self.max_grad_norm = optim, optim.lr, optim.max_grad_norm
         self.select = select
         self.updates = 0
 
@@ -86,6 +86,13 @@ class DQNLearner:
         self.target_updater.step()
         self.updates += 1
         return loss.detach()
+
+    def follow_schedule(self, frames: int, total_frames: int) -> float:
+        """Set the learning rate of ``optim.lr_end``'s schedule after ``frames`` of ``total_frames``; returns it."""
+        lr = self.optim.learning_rate(frames, total_frames)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        return lr
 
     def loss_of(self, sample: TensorDictBase) -> torch.Tensor:
         """The scalar loss of ``sample`` (sequences: in recurrent mode, the burn-in steps left out)."""

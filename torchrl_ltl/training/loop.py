@@ -212,6 +212,8 @@ class Trainer:
                 eps = self._set_epsilon()
                 stored_frames = len(self.buffer) * (cfg.sequence_length() or 1)  # items: sequences or frames
                 if stored_frames >= max(cfg.buffer.learning_starts, cfg.buffer.batch_size):
+                    for learner in self.learners:
+                        learner.follow_schedule(progress["frames"], self.total_frames)
                     for _ in range(cfg.optim.updates_per_batch):
                         sample = self.buffer.sample()
                         for learner, losses in zip(self.learners, window["losses"], strict=True):
@@ -282,6 +284,7 @@ class Trainer:
     def _train_scalars(self, eps: float, window: Mapping[str, list]) -> dict[str, float]:
         progress = self.progress
         scalars = {"train/epsilon": eps, "train/episodes": progress["episodes"], "train/updates": progress["updates"],
+                   "train/lr": self.config.optim.learning_rate(progress["frames"], self.total_frames),
                    "time/seconds": self.elapsed()}  # fmt: skip
         several = len(window["losses"]) > 1
         for i, losses in enumerate(window["losses"]):
