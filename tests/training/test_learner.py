@@ -3,9 +3,11 @@ learning-rate schedule."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from torchrl_ltl.envs import make_product_env, paper_gridworld
+from torchrl_ltl.errors import ConfigError
 from torchrl_ltl.modules import make_q_actor
 from torchrl_ltl.training import DQNLearner, LossConfig, OptimConfig
 
@@ -47,3 +49,31 @@ def test_learning_rate_schedule():
 
     constant, _ = _learner(lr=1e-3)
     assert constant.follow_schedule(1000, 1000) == 1e-3
+
+
+def test_advantage_learning_lowers_each_target_by_the_action_gap():
+    learner, batch = _learner()
+    gapped = DQNLearner(learner.loss.value_network, LossConfig(gamma=0.99, action_gap=0.5), OptimConfig())
+    gapped.loss.load_state_dict(learner.loss.state_dict())
+    batch = batch.set("action", torch.randint(0, 4, batch["action"].shape, generator=torch.Generator().manual_seed(0)))
+    reward = batch["next", "reward"].clone()
+    lowered = gapped._advantage_learning(batch)
+    assert torch.equal(batch["next", "reward"], reward)  # the replay sample itself is left as it was
+
+    with torch.no_grad(), gapped.loss.target_value_network_params.to_module(gapped.loss.value_network):
+        values = gapped.loss.value_network(batch.select("observation_window", "q_history", "action_mask"))[
+            "action_value"
+        ]
+    gap = values.max(-1).values - values.gather(-1, batch["action"][:, None])[:, 0]
+    torch.testing.assert_close(lowered["next", "reward"], reward - 0.5 * gap[:, None])
+    greedy = batch["action"] == values.argmax(-1)
+    assert greedy.any() and (~greedy).any()  # both kinds of action in the sample: no gap, and a positive one
+    assert (gap[greedy] == 0).all() and (gap[~greedy] > 0).all()
+    assert gapped.update(batch).isfinite()
+
+
+def test_advantage_learning_refuses_a_recurrent_actor():
+    env = make_product_env(paper_gridworld("task"), "GF(a & F b) & G !c", num_envs=2, seed=0, memory=(1, 8))
+    actor = make_q_actor("recurrent", env, memory_hidden=8)
+    with pytest.raises(ConfigError, match=r"loss\.action_gap=0\.5 with a recurrent actor"):
+        DQNLearner(actor, LossConfig(gamma=0.99, action_gap=0.5), OptimConfig())

@@ -388,6 +388,11 @@ class LossConfig:
     # potential-based (more caution near the sink); the env, the evaluations and every reported return keep the
     # task's reward. 0: none (the paper)
     sink_penalty: float = knob(0.0, low=0)
+    # advantage learning (Baird; Bellemare et al. 2016, "Increasing the action gap"): each target loses
+    # α × (V(s) - Q(s, a)) of the target network at the sample's first state, so every worse action's value falls
+    # 1 / (1 - α) times further below the best one's and the optimal policies stay the same; with γ = 0.99 a move
+    # that wastes a step (into a wall) is worth only 1 % less than the best, within the networks' errors. 0: DQN
+    action_gap: float = knob(0.0, low=0, high=1, open_high=True)
     # network.kind=recurrent only: the first steps of each sampled sequence only warm up the memory (no loss on
     # them), as R2D2's burn-in; 0: every step is learned from
     burn_in: int = knob(0, low=0)

@@ -54,7 +54,12 @@ class DQNLearner:
         select: Callable[[TensorDictBase], TensorDictBase] | None = None,
     ) -> None:
         self.recurrent = any(isinstance(module, LSTMModule) for module in actor.modules())
-        self.burn_in = loss.burn_in
+        self.burn_in, self.action_gap = loss.burn_in, loss.action_gap
+        if self.action_gap and self.recurrent:
+            raise ConfigError(
+                f"loss.action_gap={loss.action_gap} with a recurrent actor: advantage learning reads the target "
+                "network at single transitions; use loss.action_gap=0 with network.kind=recurrent."
+            )
         self.loss = DQNLoss(actor, loss_function=str(loss.loss_function), delay_value=True, double_dqn=loss.double_dqn,
                             reduction="none" if self.recurrent else "mean")  # fmt: skip
         if loss.lmbda is None:
@@ -97,10 +102,31 @@ class DQNLearner:
     def loss_of(self, sample: TensorDictBase) -> torch.Tensor:
         """The scalar loss of ``sample`` (sequences: in recurrent mode, the burn-in steps left out)."""
         sample = sample if self.select is None else self.select(sample)
+        if self.action_gap:
+            sample = self._advantage_learning(sample)
         if not self.recurrent:
             return self.loss(sample)["loss"]
         with set_recurrent_mode(True):
             return self.loss(sample)["loss"][..., self.burn_in :].mean()
+
+    @torch.no_grad()
+    def _advantage_learning(self, sample: TensorDictBase) -> TensorDictBase:
+        """``sample`` with its rewards lowered by ``action_gap × (V(s) - Q(s, a))`` of the target network.
+
+        The n-step return ``R + γⁿ max Q(s')`` then targets ``Q(s, a) - α (V(s) - Q(s, a))``: one more forward
+        pass of the target network, at the first state (whose masked values make ``V`` the best allowed one).
+        """
+        network, keys = self.loss.value_network, self.loss.tensor_keys
+        state = sample.select(*network.in_keys).clone(False)
+        with self.loss.target_value_network_params.to_module(network):
+            values = network(state).get(keys.action_value)
+        action = sample.get(keys.action)
+        chosen = (
+            (values * action).sum(-1) if action.shape == values.shape else values.gather(-1, action[..., None])[..., 0]
+        )
+        gap = values.max(-1).values - chosen
+        reward = sample.get(("next", keys.reward))
+        return sample.clone(False).set(("next", keys.reward), reward - self.action_gap * gap.reshape(reward.shape))
 
     def state_dict(self) -> dict[str, Any]:
         """Online and target networks, optimiser, target-update counter and update count."""
@@ -127,6 +153,25 @@ class LearnerGroup:
 
     def __init__(self, learners: list[DQNLearner]) -> None:
         self.learners = learners
+
+    @torch.no_grad()
+    def _advantage_learning(self, sample: TensorDictBase) -> TensorDictBase:
+        """``sample`` with its rewards lowered by ``action_gap × (V(s) - Q(s, a))`` of the target network.
+
+        The n-step return ``R + γⁿ max Q(s')`` then targets ``Q(s, a) - α (V(s) - Q(s, a))``: one more forward
+        pass of the target network, at the first state (whose masked values make ``V`` the best allowed one).
+        """
+        network, keys = self.loss.value_network, self.loss.tensor_keys
+        state = sample.select(*network.in_keys).clone(False)
+        with self.loss.target_value_network_params.to_module(network):
+            values = network(state).get(keys.action_value)
+        action = sample.get(keys.action)
+        chosen = (
+            (values * action).sum(-1) if action.shape == values.shape else values.gather(-1, action[..., None])[..., 0]
+        )
+        gap = values.max(-1).values - chosen
+        reward = sample.get(("next", keys.reward))
+        return sample.clone(False).set(("next", keys.reward), reward - self.action_gap * gap.reshape(reward.shape))
 
     def state_dict(self) -> dict[str, Any]:
         return {"learners": [learner.state_dict() for learner in self.learners]}
