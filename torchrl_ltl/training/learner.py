@@ -121,9 +121,10 @@ class DQNLearner:
         with self.loss.target_value_network_params.to_module(network):
             values = network(state).get(keys.action_value)
         action = sample.get(keys.action)
-        chosen = (
-            (values * action).sum(-1) if action.shape == values.shape else values.gather(-1, action[..., None])[..., 0]
-        )
+        if action.shape == values.shape:  # one-hot actions
+            chosen = (values * action).sum(-1)
+        else:
+            chosen = values.gather(-1, action.unsqueeze(-1)).squeeze(-1)
         gap = values.max(-1).values - chosen
         reward = sample.get(("next", keys.reward))
         return sample.clone(False).set(("next", keys.reward), reward - self.action_gap * gap.reshape(reward.shape))
@@ -153,25 +154,6 @@ class LearnerGroup:
 
     def __init__(self, learners: list[DQNLearner]) -> None:
         self.learners = learners
-
-    @torch.no_grad()
-    def _advantage_learning(self, sample: TensorDictBase) -> TensorDictBase:
-        """``sample`` with its rewards lowered by ``action_gap × (V(s) - Q(s, a))`` of the target network.
-
-        The n-step return ``R + γⁿ max Q(s')`` then targets ``Q(s, a) - α (V(s) - Q(s, a))``: one more forward
-        pass of the target network, at the first state (whose masked values make ``V`` the best allowed one).
-        """
-        network, keys = self.loss.value_network, self.loss.tensor_keys
-        state = sample.select(*network.in_keys).clone(False)
-        with self.loss.target_value_network_params.to_module(network):
-            values = network(state).get(keys.action_value)
-        action = sample.get(keys.action)
-        chosen = (
-            (values * action).sum(-1) if action.shape == values.shape else values.gather(-1, action[..., None])[..., 0]
-        )
-        gap = values.max(-1).values - chosen
-        reward = sample.get(("next", keys.reward))
-        return sample.clone(False).set(("next", keys.reward), reward - self.action_gap * gap.reshape(reward.shape))
 
     def state_dict(self) -> dict[str, Any]:
         return {"learners": [learner.state_dict() for learner in self.learners]}
