@@ -72,12 +72,12 @@ def main() -> None:
 
     config = load_config(RunCheckpoint.read(RunCheckpoint.newest_usable(args.run), "config"), DQNConfig)
     model, setting, ldgba = task_world(config.env)
-    gamma = config.loss.gamma or setting.gamma
     episodes, steps, seed = config.eval.episodes, config.eval.steps or setting.max_steps, config.eval.seed
     env = make_task_env(config.env, model, ldgba, num_envs=episodes, max_steps=steps, seed=seed, memory=None)
     actor = make_q_actor(str(config.network.kind), env, **config.network.sizes(),
                          observation_features=window_features(config.env, model))  # fmt: skip
-    oracle = Oracle(model, ldgba, gamma=gamma, reward=config.env.reward, reward_mode=str(config.env.reward_mode))
+    oracle = Oracle(model, ldgba, gamma=setting.gamma, reward=config.env.reward,
+                    reward_mode=str(config.env.reward_mode))  # fmt: skip
     rows = {"oracle": stalls(env, oracle.policy(), episodes=episodes, steps=steps, seed=seed)}
     checkpoints = sorted((args.run / "checkpoint").glob("checkpoint-*"))
     wanted = None if not args.frames else set(args.frames)

@@ -59,7 +59,7 @@ def compare(run_dir: Path, episodes: int) -> dict:
     metrics = json.loads((run_dir / "metrics.json").read_text())
     cfg = load_config(metrics["config"], DQNConfig)  # the world and env builders the run trained with
     model, setting, ldgba = task_world(cfg.env)
-    steps, gamma = cfg.env.max_steps or setting.max_steps, cfg.loss.gamma or setting.gamma
+    steps, gamma = cfg.env.max_steps or setting.max_steps, setting.gamma
     with torch_threads(1):
         oracle = Oracle(model, ldgba, gamma=gamma, reward=cfg.env.reward, reward_mode=str(cfg.env.reward_mode))
     exact = oracle.expected(steps)

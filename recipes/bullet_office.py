@@ -100,11 +100,11 @@ def _compose(experiment: str) -> DictConfig:
 
 
 # ---------------------------------------------------------------------------------------------- policy and env
-def make_policy(cfg: BulletOfficeConfig, run_cfg: DQNConfig, tabular_env, model, ldgba):
+def make_policy(cfg: BulletOfficeConfig, run_cfg: DQNConfig, tabular_env, model, setting, ldgba):
     """The greedy trained actor (wired to the training env's specs, weights of ``cfg.policy``) or the oracle's."""
     if cfg.policy == "oracle":
-        gamma = run_cfg.loss.gamma or model.metadata["paper"].gamma
-        oracle = Oracle(model, ldgba, gamma=gamma, reward=run_cfg.env.reward, reward_mode=str(run_cfg.env.reward_mode))
+        oracle = Oracle(model, ldgba, gamma=setting.gamma, reward=run_cfg.env.reward,
+                        reward_mode=str(run_cfg.env.reward_mode))  # fmt: skip
         return oracle.policy()
     actor = make_q_actor(str(run_cfg.network.kind), tabular_env, **run_cfg.network.sizes(),
                          observation_features=window_features(run_cfg.env, model))  # fmt: skip
@@ -184,7 +184,7 @@ def run(cfg: DictConfig) -> dict:
     # The training env of the run, one row: the source of the transforms and of the actor's specs.
     tabular_env = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=setting.max_steps, seed=cfg.seed,
                                 memory=run_cfg.network.memory())  # fmt: skip
-    policy = make_policy(cfg, run_cfg, tabular_env, model, ldgba)
+    policy = make_policy(cfg, run_cfg, tabular_env, model, setting, ldgba)
     # The PyBullet office behind a copy of the training env's transforms (product, window, history).
     bullet = OfficeBulletEnv(str(run_cfg.env.observation_setting), start=setting.start, success=cfg.success,
                              render_size=cfg.image_size,

@@ -67,7 +67,7 @@ def train(cfg: DictConfig) -> dict:
     # World, task and episode settings; null values take the paper's (model.metadata["paper"]).
     model, setting, ldgba = task_world(config.env)
     max_steps = config.env.max_steps or setting.max_steps
-    config.loss.gamma = config.loss.gamma or setting.gamma
+    config.loss.gamma = config.loss.gamma or setting.gamma  # the learner's; the oracle keeps the task's
     total_frames = run_length(config)  # collector.total_frames, or the paper's episodes x episode length
     eval_steps = config.eval.steps or setting.max_steps  # scored at the paper's length unless told otherwise
 
@@ -87,11 +87,11 @@ def train(cfg: DictConfig) -> dict:
     train_env = train_envs()  # the networks' shapes; the sync collector steps it
     eval_env = make_env(min(config.eval.num_envs, config.eval.episodes), config.eval.seed, steps=eval_steps)
 
-    # Exact optimum of the fully observable product (same reward, discount and episode length).
+    # Exact optimum of the fully observable product (the task's reward and discount, the evaluations' length).
     oracle = oracle_return = None
     if config.eval.oracle:
         with torch_threads(1):  # value iteration is thousands of tiny ops: extra threads only slow it down
-            oracle = Oracle(model, ldgba, gamma=config.loss.gamma, reward=config.env.reward,
+            oracle = Oracle(model, ldgba, gamma=setting.gamma, reward=config.env.reward,
                             reward_mode=str(config.env.reward_mode))  # fmt: skip
             oracle_return = oracle.expected(eval_steps)["return_mean"]
 

@@ -13,7 +13,12 @@
 #   - a sink penalty of 5 (half a reward) on the learner's targets for entering the trap (c): without it the
 #     greedy policies kept a 10-20 % trap rate on Task 2 (seeds 0-2: 0.849-0.893 of the oracle, two of three
 #     reaching 0.9); with it 0.879-0.950, all three by 287,000 frames; 20 made them too cautious to find the
-#     rewards (0.05 and 0.25 on seeds 1 and 2). Go-to-goal has no trap: there it changes nothing.
+#     rewards (0.05 and 0.25 on seeds 1 and 2). Go-to-goal has no trap: there it changes nothing;
+#   - a learner's discount of 0.97 (the task's, which the oracle and every ratio keep, stays the paper's): a move
+#     into a wall costs 3 % of a state's value instead of 1 %, more than the Q-network's errors. With 0.99 the
+#     greedy policies pushed into walls for most of their moves before taking off and again in their dips
+#     (benchmarks/greedy_stalls.py), and 3 of 15 Task 2 runs never reached 0.9 of the oracle; 0.95 takes off as
+#     early but is too short-sighted for some seeds to find the rewards at all.
 defaults:
   - dqn
   - _self_
@@ -27,6 +32,7 @@ exploration:
 buffer:
   batch_size: 512
 loss:
+  gamma: 0.97
   n_steps: 5
   target_update: soft
   tau: 0.02

@@ -87,10 +87,10 @@ def test_trained_checkpoint_and_model_drive_the_robot(recipe, bullet_recipe, bul
     run_cfg = bullet_recipe.training_config(cfg)
     model, setting, ldgba = task_world(run_cfg.env)
     tabular = make_task_env(run_cfg.env, model, ldgba, num_envs=1, max_steps=300, seed=0)
-    from_checkpoint = bullet_recipe.make_policy(cfg, run_cfg, tabular, model, ldgba)
+    from_checkpoint = bullet_recipe.make_policy(cfg, run_cfg, tabular, model, setting, ldgba)
     saved = torch.load(trained_run / "model.pt", weights_only=False)["actor"]
     assert all(torch.equal(v, saved[k]) for k, v in from_checkpoint.state_dict().items())
-    best = bullet_recipe.make_policy(replace(cfg, policy="best"), run_cfg, tabular, model, ldgba)
+    best = bullet_recipe.make_policy(replace(cfg, policy="best"), run_cfg, tabular, model, setting, ldgba)
     assert best.state_dict().keys() == saved.keys()
 
     # The robot's env has the training env's keys and shapes (one env, unbatched): the actor reads it unchanged.
@@ -168,8 +168,8 @@ def test_a_recurrent_policy_drives_the_robot_with_its_memory(recipe, bullet_reci
     try:
         td = env.reset()
         assert td["recurrent_state_h"].shape == (1, 8) and bool(td["is_init"].all())
-        actor = bullet_recipe.make_policy(load_config(bullet_cfg("policy=model", f"run_dir={run_dir}"),
-                                                      BulletOfficeConfig), run_cfg, tabular, model, ldgba)  # fmt: skip
+        model_cfg = load_config(bullet_cfg("policy=model", f"run_dir={run_dir}"), BulletOfficeConfig)
+        actor = bullet_recipe.make_policy(model_cfg, run_cfg, tabular, model, setting, ldgba)
         _, td = env.step_and_maybe_reset(actor(td))
         assert not bool(td["is_init"].any()) and bool(td["recurrent_state_h"].abs().sum() > 0)  # carried on
     finally:

@@ -46,6 +46,7 @@ def test_paper_preset(recipe, make_cfg):
     assert paper.buffer.size == 1_000_000 and paper.collector.total_frames is None  # the paper's 15,000 episodes
     assert paper.optim.max_grad_norm is None and not paper.loss.double_dqn and paper.optim.updates_per_batch == 1
     assert paper.env.history == "q" and paper.env.automaton == "authors"  # the experiment's world and task stay
+    assert make_cfg("task2_static_q").loss.gamma == 0.97 and paper.loss.gamma is None  # the learner's discount
     cfg = make_cfg("task2_static_q", "preset=paper", "env.num_envs=1", "collector.frames_per_batch=32",
                    "buffer.learning_starts=32", "optim.updates_per_batch=1", "collector.total_frames=128")  # fmt: skip
     metrics = recipe.train(cfg)
@@ -72,6 +73,19 @@ def test_evaluation_episodes_may_outlast_training_episodes(recipe, make_cfg):
     assert metrics["oracle_return"] == pytest.approx(oracle.expected(40)["return_mean"])
     # 8 envs x 32 steps: every env ends a 20-move training episode (ε-jumps aside), none a 40-move one.
     assert 8 <= metrics["episodes"] <= 16
+
+
+def test_learner_discount_is_not_the_task_discount(recipe, make_cfg, tmp_path):
+    # loss.gamma is the learner's only: the oracle and the ratios keep the task's (env.gamma, else the paper's).
+    model = paper_gridworld("task")
+    ldgba = LDGBA.from_ltl(model.metadata["paper"].formula, aps=model.aps)
+    oracle = {gamma: Oracle(model, ldgba, gamma=gamma).expected(40)["return_mean"] for gamma in (0.5, 0.99)}
+    assert oracle[0.5] < oracle[0.99] - 0.01  # a myopic oracle scores less over the episode (exact values)
+    learner_only = recipe.train(make_cfg("task2_static_q_spot", "loss.gamma=0.5", "eval.steps=40"))
+    assert learner_only["config"]["loss"]["gamma"] == 0.5 and learner_only["config"]["env"]["gamma"] is None
+    assert learner_only["oracle_return"] == pytest.approx(oracle[0.99])
+    task = recipe.train(make_cfg("task2_static_q_spot", "env.gamma=0.5", "eval.steps=40", f"run_dir={tmp_path}/task"))
+    assert task["config"]["env"]["gamma"] == 0.5 and task["oracle_return"] == pytest.approx(oracle[0.5])
 
 
 class _Weights(torch.nn.Module):

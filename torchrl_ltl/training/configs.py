@@ -178,6 +178,9 @@ class EnvConfig:
     # bytes in the env and the replay buffer; the Q-network looks the features up)
     window_of: WindowContents = WindowContents(DEFAULT_WINDOW_OF)
     max_steps: Optional[int] = knob(None, low=1)  # world moves per episode; null: the paper's
+    # the task's discount: what the oracle and the POMDP yardstick maximise, so every ratio_to_oracle and
+    # discounted return is to it; null: the world's paper setting (go-to-goal 0.98, tasks and office 0.99)
+    gamma: Optional[float] = knob(None, low=0, high=1, open_low=True, open_high=True)
     num_envs: int = knob(64, low=1)  # envs stepped together (paper 1): a batched call costs about one row's
 
     def check(self, prefix: str) -> None:
@@ -370,7 +373,9 @@ class ReplayConfig:
 class LossConfig:
     """The DQN loss and its target network (``loss.*``)."""
 
-    # discount; null: the world's paper setting (go-to-goal 0.98, tasks 0.99); the oracle uses the same
+    # the learner's discount (its targets, n-step sums, shaping and sink penalty); null: the task's (env.gamma).
+    # Below the task's, a move that wastes a step (into a wall) costs more of a state's value than the
+    # Q-network's errors; the oracle, the evaluations and every reported ratio keep the task's discount
     gamma: Optional[float] = knob(None, low=0, high=1, open_low=True, open_high=True)
     double_dqn: bool = True  # double DQN targets (paper: plain DQN); max over allowed actions either way
     loss_function: LossFunction = LossFunction.l2  # l2 (paper: MSE) | smooth_l1 | l1

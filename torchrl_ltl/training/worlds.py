@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import torch
@@ -40,19 +41,24 @@ __all__ = [
 def task_world(cfg: EnvConfig, *, start: Any = None) -> tuple[PLPOMDP, PaperSetting, LDGBA]:
     """The world of ``cfg`` (a paper grid world or the office), its paper setting and the task's automaton.
 
+    The setting's ``gamma`` is the task's discount: ``env.gamma`` where the config gives one, else the paper's.
     ``start`` overrides the world's start distribution (e.g. the cell of the paper's verification runs).
 
     Examples:
         >>> from torchrl_ltl.training import EnvConfig
         >>> model, setting, ldgba = task_world(EnvConfig(world="task", task="task2"))
-        >>> setting.formula, setting.max_steps, ldgba.num_sets
-        ('GF(a & F b) & G !c', 600, 2)
+        >>> setting.formula, setting.max_steps, setting.gamma, ldgba.num_sets
+        ('GF(a & F b) & G !c', 600, 0.99, 2)
+        >>> task_world(EnvConfig(world="task", task="task2", gamma=0.9))[1].gamma
+        0.9
     """
     if cfg.world == OFFICE:
         model = office_model(str(cfg.observation_setting), task=cfg.task, start=start)
     else:
         model = paper_gridworld(str(cfg.world), dynamic=None if cfg.dynamic is None else str(cfg.dynamic), start=start)
     setting = model.metadata["paper"]
+    if cfg.gamma is not None:
+        setting = dataclasses.replace(setting, gamma=cfg.gamma)
     if cfg.automaton == "authors":
         ldgba = authors_automaton(cfg.task, model.aps)
     else:

@@ -19,6 +19,7 @@ buffer:
   batch_size: 32
   learning_starts: 32      # "random actions until the windows are full", then learn
 loss:
+  gamma: null              # the paper's discount (go-to-goal 0.98, tasks 0.99)
   double_dqn: false        # plain DQN
   loss_function: l2        # MSE
   n_steps: 1
