@@ -17,8 +17,9 @@
 #   - a learner's discount of 0.97 (the task's, which the oracle and every ratio keep, stays the paper's): a move
 #     into a wall costs 3 % of a state's value instead of 1 %, more than the Q-network's errors. With 0.99 the
 #     greedy policies pushed into walls for most of their moves before taking off and again in their dips
-#     (benchmarks/greedy_stalls.py), and 3 of 15 Task 2 runs never reached 0.9 of the oracle; 0.95 takes off as
-#     early but is too short-sighted for some seeds to find the rewards at all.
+#     (benchmarks/greedy_stalls.py); 12 of 15 Task 2 runs reached 0.9 of the oracle, with 0.97 14 of 15 (the
+#     held-out trap rates rise from 0.4-8 % to 1-11 %); 0.95 takes off as early but is too short-sighted for some
+#     seeds to find the rewards at all.
 defaults:
   - dqn
   - _self_
