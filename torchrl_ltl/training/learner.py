@@ -76,7 +76,7 @@ class DQNLearner:
         else:
             self.target_updater = SoftUpdate(self.loss, tau=loss.tau)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=optim.lr)
-        self.optim, self.lr, self.max_grad_norm = optim, optim.lr, optim.max_grad_norm
+        self.optim, self.max_grad_norm = optim, optim.max_grad_norm
         self.select = select
         self.updates = 0
 
@@ -95,9 +95,12 @@ class DQNLearner:
     def follow_schedule(self, frames: int, total_frames: int) -> float:
         """Set the learning rate of ``optim.lr_end``'s schedule after ``frames`` of ``total_frames``; returns it."""
         lr = self.optim.learning_rate(frames, total_frames)
+        self._set_learning_rate(lr)
+        return lr
+
+    def _set_learning_rate(self, lr: float) -> None:
         for group in self.optimizer.param_groups:
             group["lr"] = lr
-        return lr
 
     def loss_of(self, sample: TensorDictBase) -> torch.Tensor:
         """The scalar loss of ``sample`` (sequences: in recurrent mode, the burn-in steps left out)."""
@@ -142,8 +145,7 @@ class DQNLearner:
         """Restore :meth:`state_dict`; the configured learning rate applies from here on (it may have changed)."""
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
-        for group in self.optimizer.param_groups:
-            group["lr"] = self.lr
+        self._set_learning_rate(self.optim.lr)
         if isinstance(self.target_updater, HardUpdate):
             self.target_updater.counter = state["target_counter"]
         self.updates = state["updates"]
