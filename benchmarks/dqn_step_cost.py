@@ -56,7 +56,7 @@ def measure(config: DQNConfig, threads: int, batches: int, updates: int) -> tupl
     torch.set_num_threads(threads)
     torch.manual_seed(0)
     model, setting, ldgba = task_world(config.env)
-    config.loss.gamma = config.loss.gamma or setting.gamma
+    config.loss.gamma = config.loss.discount(setting.gamma)
     max_steps = config.env.max_steps or setting.max_steps
     env = make_task_env(config.env, model, ldgba, num_envs=config.env.num_envs, max_steps=max_steps, seed=0,
                         memory=config.network.memory())  # fmt: skip

@@ -56,7 +56,7 @@ class Stack:
     def __init__(self, config: DQNConfig) -> None:
         torch.manual_seed(config.seed)
         model, setting, ldgba = task_world(config.env)
-        config.loss.gamma = config.loss.gamma or setting.gamma
+        config.loss.gamma = config.loss.discount(setting.gamma)
         max_steps = config.env.max_steps or setting.max_steps
         envs = EnvFactory(partial(make_task_env, config.env, model, ldgba, max_steps=max_steps),
                           num_envs=config.env.num_envs, seed=config.seed, episode_return="reward")  # fmt: skip

@@ -67,7 +67,7 @@ def train(cfg: DictConfig) -> dict:
     # World, task and episode settings; null values take the paper's (model.metadata["paper"]).
     model, setting, ldgba = task_world(config.env)
     max_steps = config.env.max_steps or setting.max_steps
-    config.loss.gamma = config.loss.gamma or setting.gamma  # the learner's; the oracle keeps the task's
+    config.loss.gamma = config.loss.discount(setting.gamma)  # the learner's; the oracle keeps the task's
     total_frames = run_length(config)  # collector.total_frames, or the paper's episodes x episode length
     eval_steps = config.eval.steps or setting.max_steps  # scored at the paper's length unless told otherwise
 

@@ -406,6 +406,15 @@ class LossConfig:
     # update, weighted λ per step (about 1 / (1 - λ) steps: 0.8 is like 5-step returns); null: one-step targets
     lmbda: Optional[float] = knob(None, low=0, high=1, open_low=True)
 
+    def discount(self, task_gamma: float) -> float:
+        """The learner's discount: ``gamma``, or the task's ``task_gamma`` where it is null.
+
+        Examples:
+            >>> LossConfig().discount(0.99), LossConfig(gamma=0.97).discount(0.99)
+            (0.99, 0.97)
+        """
+        return task_gamma if self.gamma is None else self.gamma
+
 
 @dataclass
 class OptimConfig:
