@@ -143,7 +143,7 @@ def train(cfg: DictConfig) -> dict:
     score = paper_score(result.episode_returns, block=setting.curve_block)
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle_return": oracle_return,
-        "yardstick": yardstick,
+        "yardstick": yardstick, "discounts": {"task": setting.gamma, "learner": config.loss.gamma},
         "paper_result": config.paper_result, **{k: result.progress[k] for k in ("frames", "episodes", "updates")},
         "train_seconds": result.train_seconds, "eval_seconds": result.progress["eval_seconds"],
         "stopped_early": result.stopped_early, "final": final, "final_last": final_last, "best": result.best,

@@ -84,8 +84,11 @@ def test_learner_discount_is_not_the_task_discount(recipe, make_cfg, tmp_path):
     learner_only = recipe.train(make_cfg("task2_static_q_spot", "loss.gamma=0.5", "eval.steps=40"))
     assert learner_only["config"]["loss"]["gamma"] == 0.5 and learner_only["config"]["env"]["gamma"] is None
     assert learner_only["oracle_return"] == pytest.approx(oracle[0.99])
-    task = recipe.train(make_cfg("task2_static_q_spot", "env.gamma=0.5", "eval.steps=40", f"run_dir={tmp_path}/task"))
+    assert learner_only["discounts"] == {"task": 0.99, "learner": 0.5}  # both as resolved, beside the given config
+    task = recipe.train(make_cfg("task2_static_q_spot", "env.gamma=0.5", "loss.gamma=null", "eval.steps=40",
+                                 f"run_dir={tmp_path}/task"))  # fmt: skip
     assert task["config"]["env"]["gamma"] == 0.5 and task["oracle_return"] == pytest.approx(oracle[0.5])
+    assert task["discounts"] == {"task": 0.5, "learner": 0.5}  # a null loss.gamma takes the task's
 
 
 class _Weights(torch.nn.Module):
