@@ -68,7 +68,8 @@ def train(cfg: DictConfig) -> dict:
     run = start_run(config)  # threads, seeds, run folder, the checkpoint to resume from
 
     world, ldgba = warehouse_world(config.env)
-    max_steps, gamma = config.env.max_steps, config.loss.gamma
+    max_steps = config.env.max_steps
+    config.loss.gamma = config.loss.discount(config.env.gamma)  # the learner's; the oracle keeps the task's
     total_frames = run_length(config)  # collector.total_frames, or the paper's 30,000 episodes x 300 steps
 
     # Envs: one for the collector (with each agent's episode reward for the training curve), one for the
@@ -83,7 +84,7 @@ def train(cfg: DictConfig) -> dict:
     joint = oracle = None
     if config.eval.oracle:
         with torch_threads(1):  # thousands of small sparse products: extra threads only slow them down
-            joint = JointOracle(world, ldgba, gamma=gamma, reward=config.env.reward,
+            joint = JointOracle(world, ldgba, gamma=config.env.gamma, reward=config.env.reward,
                                 reward_mode=str(config.env.reward_mode))  # fmt: skip
             oracle = joint.expected(max_steps)
 
@@ -102,7 +103,7 @@ def train(cfg: DictConfig) -> dict:
     agent_keys = [*actors[0].in_keys, "action_mask"]
     keys = [(GROUP, k) for k in agent_keys] + [("next", GROUP, k) for k in agent_keys]
     keys += [(GROUP, "action"), ("next", GROUP, "reward"), *[("next", k) for k in ("done", "terminated", "truncated")]]
-    buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=gamma,
+    buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma,
                                        reward_key=(GROUP, "reward"), device=config.device)  # fmt: skip
     learners = [DQNLearner(actor, config.loss, config.optim, select=partial(agent_transitions, agent=i, group=GROUP))
                 for i, actor in enumerate(actors)]  # fmt: skip
@@ -136,6 +137,7 @@ def train(cfg: DictConfig) -> dict:
     torch.save({"actors": [actor.state_dict() for actor in actors], "config": run.record}, run.run_dir / "model.pt")
     metrics = {
         "name": config.name, "seed": config.seed, "config": run.record, "oracle": oracle, "yardstick": yardstick,
+        "discounts": {"task": config.env.gamma, "learner": config.loss.gamma},
         **{k: result.progress[k] for k in ("frames", "episodes", "updates")}, "train_seconds": result.train_seconds,
         "eval_seconds": result.progress["eval_seconds"], "final": final, "final_last": final_last, "best": result.best,
         "resumes": result.resumes,

@@ -82,6 +82,7 @@ def test_smoke_run(marl, make_cfg, tmp_path):
     final = metrics["final"]
     assert final["episodes"] == 4 and final["steps"] == 32 and final["collisions"] == 0
     exact = JointOracle(gamma=0.99).expected(32)  # the same world, task, reward and discount
+    assert metrics["discounts"] == {"task": 0.99, "learner": 0.99}  # loss.gamma=null: the learner takes env.gamma
     assert final["oracle_delivered"] == pytest.approx(exact["delivered"])
     assert final["ratio_to_oracle"] == pytest.approx(final["return_mean"] / exact["return_mean"])
     # The team yardstick on the same 4 held-out episodes; the pooled belief delivers boxes within 32 steps.
@@ -178,6 +179,19 @@ def test_paper_preset(marl, make_cfg):
     assert metrics["frames"] == 64 and metrics["updates"] == 2
 
 
+def test_learner_discount_leaves_the_joint_oracle_at_the_task_discount(marl, make_cfg, tmp_path):
+    # loss.gamma discounts the learners' targets only; env.gamma is the task's, which the joint oracle solves for.
+    exact = {gamma: JointOracle(gamma=gamma).expected(32)["return_mean"] for gamma in (0.5, 0.99)}
+    assert exact[0.5] < exact[0.99] - 0.01  # a myopic joint oracle delivers less in 32 steps
+    base = ["eval.oracle=true", "eval.yardstick=false", "collector.total_frames=128", "eval.final_episodes=0"]
+    learner_only = marl.train(make_cfg(*base, "loss.gamma=0.5"))
+    assert learner_only["discounts"] == {"task": 0.99, "learner": 0.5}
+    assert learner_only["oracle"]["return_mean"] == pytest.approx(exact[0.99])
+    task = marl.train(make_cfg(*base, "env.gamma=0.5", f"run_dir={tmp_path / 'task'}"))
+    assert task["discounts"] == {"task": 0.5, "learner": 0.5}
+    assert task["oracle"]["return_mean"] == pytest.approx(exact[0.5])
+
+
 def test_no_message_ablation(marl, make_cfg, tmp_path):
     marl.train(make_cfg("network.message=false", "collector.total_frames=128", "eval.final_episodes=0"))
     saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actors"]
@@ -190,7 +204,7 @@ def test_no_message_ablation(marl, make_cfg, tmp_path):
         (["+env.windows=3"], r"Key 'windows' not in 'WarehouseEnvConfig' \(full key: env\.windows\)"),
         (["collector.frames_per_batch=100"], r"collector\.frames_per_batch=100 is not a multiple of env\.num_envs=8"),
         (["loss.gamma=1.0"], r"loss\.gamma=1\.0: expected a number in \(0, 1\)"),
-        (["loss.gamma=null"], r"loss\.gamma=null: the warehouse has no paper setting"),
+        (["env.gamma=0"], r"env\.gamma=0\.0: expected a number in \(0, 1\)"),
         (["env.move_success=1.5"], r"env\.move_success=1\.5"),
         (["exploration.eps_init=0.01"], r"exploration\.eps_end=0\.05 exceeds exploration\.eps_init=0\.01"),
         (["network.mlp_cells=[32,0]"], r"network\.mlp_cells=\[32, 0\]: expected an integer in \[1, inf\) for each"),

@@ -645,6 +645,8 @@ class WarehouseEnvConfig:
     history_size: int = knob(DEFAULT_HISTORY_SIZE, low=1)  # k: each agent's q history and the message
     obs_window: int = knob(DEFAULT_OBS_WINDOW, low=1)  # j + 1: observations in each agent's window
     max_steps: int = knob(WAREHOUSE_MAX_STEPS, low=1)  # joint steps per episode (paper 300)
+    # the task's discount: the joint oracle's, the team yardstick's and every ratio's (the learner's: loss.gamma)
+    gamma: float = knob(DEFAULT_GAMMA, low=0, high=1, open_low=True, open_high=True)
     move_success: float = knob(default_of(Warehouse, "move_success"), low=0, high=1)  # intended move's probability
     observe_correct: float = knob(default_of(Warehouse, "observe_correct"), low=0, high=1)  # observing the cell
     num_envs: int = knob(64, low=1)  # warehouses stepped together (paper 1)
@@ -686,7 +688,7 @@ class WarehouseConfig(ExperimentConfig):
     """``recipes/marl_warehouse.py``: decentralised DQN of the two warehouse agents."""
 
     name: str = "marl_warehouse"
-    loss: LossConfig = field(default_factory=lambda: LossConfig(gamma=DEFAULT_GAMMA))
+    loss: LossConfig = field(default_factory=LossConfig)
     env: WarehouseEnvConfig = field(default_factory=WarehouseEnvConfig)
     network: WarehouseNetworkConfig = field(default_factory=WarehouseNetworkConfig)
     outputs: WarehouseOutputsConfig = field(default_factory=WarehouseOutputsConfig)
@@ -694,8 +696,6 @@ class WarehouseConfig(ExperimentConfig):
 
     def check(self, prefix: str) -> None:
         super().check(prefix)
-        if self.loss.gamma is None:
-            raise ConfigError("loss.gamma=null: the warehouse has no paper setting to take it from; give a number.")
         if self.eval.steps is not None:
             raise ConfigError(
                 f"eval.steps={self.eval.steps}: the warehouse evaluates episodes of env.max_steps={self.env.max_steps} "
