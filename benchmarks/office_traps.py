@@ -15,7 +15,8 @@ averaged over the belief. Per policy:
   ≥ 0.5: the commanded direction leads into the sink) or *slip* (the motion noise took it there);
 - *exposure*: per episode, the moves with a positive true risk and their summed risk (the expected number of
   sink entries the moves asked for);
-- at the entering moves: the belief's mass on the true state, the believed risk, and the cells they left.
+- at the entering moves: the belief's mass on the true state, the believed risk, and the cells they left; at the
+  commanded ones, the cell the belief found most likely and the move the QMDP belief policy would have made.
 
 A learned policy whose entries are commanded moves with a low believed risk acts against what it could know
 (a learning failure); commanded moves with a high believed risk, or slips, come from where it walks.
@@ -31,7 +32,7 @@ from pathlib import Path
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from torchrl_ltl.evaluation import BeliefFilter, BeliefPolicy, Oracle, qmdp_bound
+from torchrl_ltl.evaluation import BeliefFilter, BeliefPolicy, BeliefValue, Oracle, qmdp_bound
 from torchrl_ltl.modules import make_q_actor
 from torchrl_ltl.training import DQNConfig, load_config, make_task_env, task_world, torch_threads
 
@@ -68,9 +69,10 @@ def window_belief(belief: BeliefFilter, data, rows, steps, z, z_next, window: in
     return b
 
 
-def diagnose(data, belief: BeliefFilter, window: int) -> dict:
+def diagnose(data, belief: BeliefFilter, window: int, value: BeliefValue | None = None) -> dict:
     """Trap entries and exposure of one ``rollout``, each move seen from the agent's exact belief and from the
-    belief of its last ``window`` percepts and moves."""
+    belief of its last ``window`` percepts and moves; with ``value``, what its greedy belief policy would have
+    commanded at the commanded entries."""
     z_all = torch.arange(belief.num_z)
     sink_z = z_all[z_all // belief.tables.num_visited == belief.ldgba.sink]
     state_names = list(belief.model.state_names)
@@ -87,10 +89,12 @@ def diagnose(data, belief: BeliefFilter, window: int) -> dict:
     b = belief.reset(data["observation_index"][:, 0], z[:, 0])
     rows = torch.arange(N)
     true_risk, believed_risk, mass = (torch.zeros(N, T, dtype=torch.float64) for _ in range(3))
+    beliefs = torch.zeros(N, T, belief.num_states, dtype=torch.float64)
     for t in range(T):  # one Bayes step per move, vectorised over the episodes
         true_risk[:, t] = risk[state[:, t], z[:, t], action[:, t]]
         believed_risk[:, t] = (b * risk[:, z[:, t], action[:, t]].T).sum(-1)
         mass[:, t] = b[rows, state[:, t]]
+        beliefs[:, t] = b
         if t + 1 < T:  # a row that ended restarts with a fresh reset: only its active steps are followed
             go = active[:, t + 1]
             b[go], _ = belief.update(b[go], z[go, t], action[go, t], obs_next[go, t], z_next[go, t])
@@ -101,6 +105,11 @@ def diagnose(data, belief: BeliefFilter, window: int) -> dict:
     window_risk = (b_window * risk[:, z[entered], action[entered]].T).sum(-1)
     window_mass = b_window[torch.arange(len(b_window)), state[entered]]
     exposed = (true_risk > 0) & active
+    at = tuple(e[commanded] for e in entered)
+    hedge = {}
+    if value is not None and len(at[0]):
+        _, instead = value.evaluate(beliefs[at], z[at])
+        hedge = dict(Counter(belief.model.action_names[int(a)] for a in instead).most_common())
     return {
         "episodes": N,
         "trap_rate": len(entered[0]) / N,
@@ -115,6 +124,8 @@ def diagnose(data, belief: BeliefFilter, window: int) -> dict:
         "commanded_foreseeable": int((believed_risk[entered][commanded] >= 0.02).sum()),
         "entry_window_true_state_mass": float(window_mass.mean()) if len(entered[0]) else None,
         "commanded_window_believed_risk": float(window_risk[commanded].mean()) if commanded.any() else None,
+        "commanded_believed_cells": dict(Counter(state_names[int(c)] for c in beliefs[at].argmax(-1)).most_common()),
+        "commanded_belief_policy_actions": hedge,
         "entry_cells": dict(Counter(state_names[int(s)] for s in state[entered]).most_common()),
         "mean_true_state_mass": float(mass[active].mean()),
     }
@@ -134,13 +145,18 @@ def diagnose_run(run: Path, episodes: int) -> dict[str, dict]:
                         memory=cfg.network.memory())  # fmt: skip
     actor = make_q_actor(str(cfg.network.kind), env, **cfg.network.sizes())
     actor.load_state_dict(torch.load(run / "model.pt", weights_only=False)["actor"])
+    qmdp = qmdp_bound(belief, setting.gamma, oracle=oracle)
     policies = {
         "learned": actor,
-        "qmdp belief policy": BeliefPolicy(belief, qmdp_bound(belief, setting.gamma, oracle=oracle)),
+        "qmdp belief policy": BeliefPolicy(belief, qmdp),
         "oracle (sees the state)": oracle.policy(),
     }
-    return {name: diagnose(rollout(env, policy, steps=steps, seed=cfg.eval.seed), belief, cfg.env.obs_window)
+    return {name: diagnose(rollout(env, policy, steps=steps, seed=cfg.eval.seed), belief, cfg.env.obs_window, qmdp)
             for name, policy in policies.items()}  # fmt: skip
+
+
+def _top(counts: dict[str, int], most: int = 2) -> str:
+    return ", ".join(f"{k} {v}" for k, v in list(counts.items())[:most]) or "-"
 
 
 def _f(value: float | None) -> str:
@@ -163,9 +179,10 @@ def main() -> None:
     print(
         "| run | policy | trap rate | entries: commanded (foreseeable) / slips | exposed moves (expected entries) "
         "per episode | belief on the true cell: all moves / at entry / window's at entry | believed risk of the "
-        "commanded entries: exact / window's | cells left |"
+        "commanded entries: exact / window's | cells left | commanded entries: the belief's likeliest cell / the "
+        "belief policy's move there |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for run in args.runs:
         out[str(run)] = results = diagnose_run(run, args.episodes)
         for name, r in results.items():
@@ -174,7 +191,8 @@ def main() -> None:
                   f"{r['slips']} | {r['exposed_moves_per_episode']:.1f} ({r['expected_entries_per_episode']:.3f}) | "
                   f"{r['mean_true_state_mass']:.2f} / {_f(r['entry_true_state_mass'])} / "
                   f"{_f(r['entry_window_true_state_mass'])} | {_f(r['commanded_believed_risk'])} / "
-                  f"{_f(r['commanded_window_believed_risk'])} | {cells} |", flush=True)  # fmt: skip
+                  f"{_f(r['commanded_window_believed_risk'])} | {cells} | {_top(r['commanded_believed_cells'])} / "
+                  f"{_top(r['commanded_belief_policy_actions'])} |", flush=True)  # fmt: skip
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"episodes": args.episodes, "runs": out}, indent=2))

@@ -7,7 +7,7 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from torchrl_ltl.envs import make_product_env, office_model
-from torchrl_ltl.evaluation import BeliefFilter, Oracle
+from torchrl_ltl.evaluation import BeliefFilter, Oracle, qmdp_bound
 
 from .conftest import import_benchmark
 
@@ -32,11 +32,16 @@ def test_the_oracle_only_slips_and_pressing_right_from_office_b_walks_into_s(off
 
     # b (1, 0) -> right -> hallway (1, 1) -> right -> S (1, 2): nearly every episode commands its way in.
     right = TensorDictModule(lambda mask: torch.full(mask.shape[:-1], 2), ["action_mask"], ["action"])
-    pressing = traps.diagnose(traps.rollout(env, right, steps=60, seed=1), belief, window=5)
+    pressing = traps.diagnose(traps.rollout(env, right, steps=60, seed=1), belief, window=5,
+                              value=qmdp_bound(belief, 0.99))  # fmt: skip
     assert model.action_names[2] == "right"
     assert pressing["trap_rate"] > 0.8 and pressing["commanded"] > 3 * pressing["slips"]
     assert max(pressing["entry_cells"], key=pressing["entry_cells"].get) == "(1, 1)"
     assert pressing["expected_entries_per_episode"] > 0.8
+    # where it pressed into S, its belief mostly knew it stood at (1, 1), and the belief policy would not press on
+    assert max(pressing["commanded_believed_cells"], key=pressing["commanded_believed_cells"].get) == "(1, 1)"
+    hedges = pressing["commanded_belief_policy_actions"]
+    assert sum(hedges.values()) == pressing["commanded"] and max(hedges, key=hedges.get) != "right"
 
 
 def test_a_window_as_long_as_the_episode_knows_what_the_exact_belief_knows(office):
