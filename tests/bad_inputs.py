@@ -300,10 +300,10 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"Invalid value 'moon'",
     ),
     (
-        "warehouse config loss.gamma=null",
-        lambda: load_config({"loss": {"gamma": None}}, WarehouseConfig),
+        "warehouse config env.gamma=1",
+        lambda: load_config({"env": {"gamma": 1.0}}, WarehouseConfig),
         ConfigError,
-        r"loss\.gamma=null",
+        r"env\.gamma=1\.0: expected a number in \(0, 1\)",
     ),
     (
         "warehouse config loss.shaping=5",
