@@ -87,17 +87,15 @@ def diagnose(data, belief: BeliefFilter, window: int, value: BeliefValue | None 
     risk = torch.einsum("sat,zt->sza", belief.transitions, into_sink)
     N, T = state.shape
     b = belief.reset(data["observation_index"][:, 0], z[:, 0])
-    rows = torch.arange(N)
-    true_risk, believed_risk, mass = (torch.zeros(N, T, dtype=torch.float64) for _ in range(3))
-    beliefs = torch.zeros(N, T, belief.num_states, dtype=torch.float64)
+    beliefs = torch.zeros(N, T, belief.num_states, dtype=torch.float64)  # before each move
     for t in range(T):  # one Bayes step per move, vectorised over the episodes
-        true_risk[:, t] = risk[state[:, t], z[:, t], action[:, t]]
-        believed_risk[:, t] = (b * risk[:, z[:, t], action[:, t]].T).sum(-1)
-        mass[:, t] = b[rows, state[:, t]]
         beliefs[:, t] = b
         if t + 1 < T:  # a row that ended restarts with a fresh reset: only its active steps are followed
             go = active[:, t + 1]
             b[go], _ = belief.update(b[go], z[go, t], action[go, t], obs_next[go, t], z_next[go, t])
+    true_risk = risk[state, z, action]  # [N, T]
+    believed_risk = (beliefs * risk.permute(1, 2, 0)[z, action]).sum(-1)
+    mass = beliefs.gather(-1, state[..., None]).squeeze(-1)
     entered = (torch.isin(z_next, sink_z) & active).nonzero(as_tuple=True)  # (row, step) of each entry
     commanded = true_risk[entered] >= 0.5
     # The same entries seen from a belief that knows only the window's percepts (the window network's input).

@@ -47,9 +47,8 @@ def test_defaults_are_the_librarys():
     assert (env.reward, env.reward_mode, env.history_size, env.obs_window) == (
         DEFAULT_REWARD, DEFAULT_REWARD_MODE, DEFAULT_HISTORY_SIZE, DEFAULT_OBS_WINDOW)  # fmt: skip
     assert warehouse.env.reward_mode == DEFAULT_REWARD_MODE and warehouse.env.gamma == DEFAULT_GAMMA
-    assert (
-        warehouse.env.max_steps == WAREHOUSE_MAX_STEPS and dqn.loss.gamma is None is warehouse.loss.gamma
-    )  # null: the task's
+    assert warehouse.env.max_steps == WAREHOUSE_MAX_STEPS
+    assert dqn.loss.gamma is None and warehouse.loss.gamma is None  # null: the learner takes the task's discount
     sizes = dqn.network.sizes()
     assert sizes == {
         "observation_hidden": 20,
