@@ -76,9 +76,8 @@ def diagnose(data, belief: BeliefFilter, window: int, value: BeliefValue | None 
     z_all = torch.arange(belief.num_z)
     sink_z = z_all[z_all // belief.tables.num_visited == belief.ldgba.sink]
     state_names = list(belief.model.state_names)
-    num_visited = belief.tables.num_visited
-    z = data["q"] * num_visited + (data["visited"] if num_visited > 1 else 0)  # [N, T]
-    z_next = data["next", "q"] * num_visited + (data["next", "visited"] if num_visited > 1 else 0)
+    z = belief.tables.z_of(data["q"], data.get("visited", None))  # [N, T]
+    z_next = belief.tables.z_of(data["next", "q"], data.get(("next", "visited"), None))
     state, action, obs_next = data["state"], data["action"], data["next", "observation_index"]
     done = data["next", "done"].squeeze(-1)
     active = (done.long().cumsum(1) - done.long()) == 0  # up to and including each row's first done

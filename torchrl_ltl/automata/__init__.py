@@ -14,7 +14,7 @@ from ._worker import start_translation_worker
 from .label_projection import LabelProjection
 from .ldgba import LDGBA, MAX_PROPOSITIONS, LDGBATensors
 from .paper import AUTHORS_AUTOMATA, authors_automaton
-from .product_tables import REWARD_MODES, ProductTables, product_tables
+from .product_tables import REWARD_MODES, ProductTables, extended_state, product_tables
 
 __all__ = [
     "LDGBA",
@@ -22,6 +22,7 @@ __all__ = [
     "MAX_PROPOSITIONS",
     "LabelProjection",
     "ProductTables",
+    "extended_state",
     "product_tables",
     "REWARD_MODES",
     "AUTHORS_AUTOMATA",

@@ -14,13 +14,38 @@ from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
 from .ldgba import LDGBA
 
-__all__ = ["REWARD_MODES", "ProductTables", "product_tables"]
+__all__ = ["REWARD_MODES", "ProductTables", "extended_state", "product_tables"]
 
 #: ``accepting``: reward on every accepting transition (the paper's product reward);
 #: ``redesign``: only when the accepting transition also changes q (the paper's reward redesign);
 #: ``frontier``: only for acceptance sets not yet visited in the current round (accepting frontier of the
 #: E-LDGBA of Cai et al.; the round restarts without the sets of the transition that closed it).
 REWARD_MODES = ("accepting", "redesign", "frontier")
+
+
+def extended_state(q: torch.Tensor, visited: torch.Tensor | None, num_visited: int) -> torch.Tensor:
+    """The extended state ``z = q * num_visited + visited`` that :class:`ProductTables` index.
+
+    Args:
+        q: automaton states (long, any shape).
+        visited: visited-sets bitmasks of the same shape; read only when ``num_visited > 1`` (may be ``None``
+            otherwise).
+        num_visited: ``ProductTables.num_visited`` (``2**num_sets`` in frontier mode, else 1).
+
+    Examples:
+        >>> import torch
+        >>> extended_state(torch.tensor([0, 2]), torch.tensor([1, 3]), 4)
+        tensor([ 1, 11])
+        >>> extended_state(torch.tensor([0, 2]), None, 1)
+        tensor([0, 2])
+    """
+    if num_visited == 1:
+        return q
+    if visited is None:
+        raise ConfigError(
+            f"extended_state: num_visited={num_visited} (frontier mode) needs the visited-sets bitmask; pass visited."
+        )
+    return q * num_visited + visited
 
 
 @dataclass(frozen=True)
@@ -59,6 +84,10 @@ class ProductTables:
     def visited_of(self, z: torch.Tensor) -> torch.Tensor:
         """Visited-sets bitmask of an extended state."""
         return z % self.num_visited
+
+    def z_of(self, q: torch.Tensor, visited: torch.Tensor | None) -> torch.Tensor:
+        """Extended state of an automaton state and visited-sets bitmask (:func:`extended_state`)."""
+        return extended_state(q, visited, self.num_visited)
 
 
 def product_tables(

@@ -7,6 +7,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
+from ..automata import extended_state
 from .belief import BeliefFilter
 from .belief_value import BeliefValue
 
@@ -61,10 +62,8 @@ class BeliefPolicy(TensorDictModuleBase):
         self.init_key = init_key
 
     def _z(self, tensordict: TensorDictBase) -> torch.Tensor:
-        z = tensordict.get(self.in_keys[1]).reshape(-1) * self.num_visited
-        if self.num_visited > 1:
-            z = z + tensordict.get(self.in_keys[2]).reshape(-1)
-        return z
+        q, visited = (tensordict.get(key).reshape(-1) for key in (self.in_keys[1], self.in_keys[-1]))
+        return extended_state(q, visited, self.num_visited)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         observation = tensordict.get(self.in_keys[0]).reshape(-1)

@@ -10,7 +10,7 @@ from tensordict.nn import TensorDictModuleBase
 from tqdm import tqdm
 
 from .._checks import check_finite
-from ..automata import LDGBA, LabelProjection, product_tables
+from ..automata import LDGBA, LabelProjection, extended_state, product_tables
 from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..envs import Warehouse, WarehouseEnv, warehouse_automaton
 from ..envs._warehouse_rules import BOX_STATUSES, box_step, stay_if_occupied
@@ -550,9 +550,7 @@ class JointOraclePolicy(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         cells = tensordict.get(self.in_keys[0])
         box = tensordict.get(self.in_keys[1])
-        z = tensordict.get(self.in_keys[2]) * self.num_visited
-        if self.num_visited > 1:
-            z = z + tensordict.get(self.in_keys[3])
+        z = extended_state(tensordict.get(self.in_keys[2]), tensordict.get(self.in_keys[-1]), self.num_visited)
         pair = self.pair_id[cells[..., 0], cells[..., 1]]
         column = self.column_id[box[..., 0], box[..., 1], z[..., 0], z[..., 1]]
         if (pair < 0).any() or (column < 0).any():

@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from .._checks import check_finite, check_gamma, check_steps
-from ..automata import LDGBA, LabelProjection, product_tables
+from ..automata import LDGBA, LabelProjection, extended_state, product_tables
 from ..defaults import DEFAULT_GAMMA, DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError
 
@@ -371,8 +371,6 @@ class OraclePolicy(TensorDictModuleBase):
         self.register_buffer("table", actions.clone())
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        z = tensordict.get(self.in_keys[1]) * self.num_visited
-        if self.num_visited > 1:
-            z = z + tensordict.get(self.in_keys[2])
+        z = extended_state(tensordict.get(self.in_keys[1]), tensordict.get(self.in_keys[-1]), self.num_visited)
         tensordict.set(self.out_keys[0], self.table[tensordict.get(self.in_keys[0]), z])
         return tensordict

@@ -7,7 +7,7 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.envs import Transform
 
-from ..automata import LDGBA, LabelProjection, ProductTables, product_tables
+from ..automata import LDGBA, LabelProjection, ProductTables, extended_state, product_tables
 from ..envs import PLPOMDP
 from ..errors import ConfigError
 
@@ -105,9 +105,7 @@ class AutomatonShaping(Transform):
         q = tensordict.get(self.q_key, None)
         if q is None:
             raise ConfigError(f"AutomatonShaping: the sample has no {self.q_key!r}; store it in the replay buffer.")
-        if self.num_visited == 1:
-            return q
-        return q * self.num_visited + tensordict.get(self.visited_key)
+        return extended_state(q, tensordict.get(self.visited_key, None), self.num_visited)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         reward = tensordict.get(self.reward_key)
