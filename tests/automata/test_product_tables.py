@@ -35,6 +35,15 @@ def test_frontier_round_resets_when_all_sets_seen():
     assert t.visited_of(t.next[t.initial[0], a]).item() == 1 and t.q_of(z).item() == 0
 
 
+def test_z_of_inverts_q_of_and_visited_of():
+    aut = LDGBA(["a", "b"], [[0, 1, 1, 0], [1, 0, 0, 1]], [[0, 1, 2, 3], [0, 1, 2, 3]], num_sets=2)
+    t = product_tables(aut, reward=1.0, reward_mode="frontier")
+    z = torch.arange(t.num_states)
+    assert torch.equal(t.z_of(t.q_of(z), t.visited_of(z)), z)
+    with pytest.raises(ConfigError, match="num_visited=4"):
+        t.z_of(t.q_of(z), None)
+
+
 def test_frontier_keeps_visited_across_eps_and_marks_sink():
     # q0 (initial part) jumps into q1, where a and b are the two sets; c leads to the sink q2.
     delta = [[0] * 8, [1, 1, 1, 1, 2, 2, 2, 2], [2] * 8]
