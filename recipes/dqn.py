@@ -112,6 +112,7 @@ def train(cfg: DictConfig) -> dict:
     # (loss, delayed target network, target updates, Adam) and the collector.
     obs_keys = [*actor.in_keys, "action_mask"]
     keys = [*obs_keys, "action", *[("next", k) for k in [*obs_keys, "reward", "done", "terminated", "truncated"]]]
+    keys += ["state"] if config.loss.state_prediction else []  # privileged: the state head's targets only
     # loss.shaping / loss.sink_penalty: the learner's targets also pay for progress through the automaton and for
     # entering the rejecting sink (the env's reward stays the task's).
     shaping = None
@@ -121,7 +122,7 @@ def train(cfg: DictConfig) -> dict:
     buffer, store = make_replay_buffer(config.buffer, keys=keys, n_steps=config.loss.n_steps, gamma=config.loss.gamma,
                                        device=config.device, shaping=shaping, sink_penalty=config.loss.sink_penalty,
                                        sequence_length=config.sequence_length())  # fmt: skip
-    learner = DQNLearner(actor, config.loss, config.optim)
+    learner = DQNLearner(actor, config.loss, config.optim, num_states=model.num_states)
     collector = make_collector(train_envs, TensorDictSequential(actor, egreedy), config.collector, device=config.device,
                                env=train_env)  # fmt: skip
 

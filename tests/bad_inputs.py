@@ -318,6 +318,12 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"loss\.sink_penalty=5\.0: the warehouse recipe does not change its agents' rewards",
     ),
     (
+        "warehouse config loss.state_prediction=1",
+        lambda: load_config({"loss": {"state_prediction": 1.0}}, WarehouseConfig),
+        ConfigError,
+        r"loss\.state_prediction=1\.0: the warehouse agents' networks have no state head",
+    ),
+    (
         "warehouse config loss.burn_in=2",
         lambda: load_config({"loss": {"burn_in": 2}}, WarehouseConfig),
         ConfigError,

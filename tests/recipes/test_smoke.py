@@ -164,3 +164,12 @@ def test_sink_penalty_changes_the_targets_not_the_reported_returns(recipe, make_
     assert metrics["updates"] == 2 * 2 and metrics["config"]["loss"]["sink_penalty"] == 100.0
     returns = torch.tensor(metrics["episode_returns"])  # the frontier pays 10s; the penalty is never reported
     assert len(returns) >= 8 and bool((returns >= 0).all()) and torch.equal(returns % 10, torch.zeros_like(returns))
+
+
+def test_state_prediction_trains_on_the_window_of_observation_ids(recipe, make_cfg):
+    """loss.state_prediction: the replay buffer keeps the privileged state for the head, which reads the looked-up
+    window's representation; the policy and every reported figure stay as they were."""
+    cfg = make_cfg("task2_static_q", "env.window_of=observation_index", "loss.state_prediction=1")
+    metrics = recipe.train(cfg)
+    assert metrics["config"]["loss"]["state_prediction"] == 1.0
+    assert metrics["updates"] == (2 * 2 if cfg.loss.n_steps == 1 else 2) and metrics["final"]["episodes"] == 4

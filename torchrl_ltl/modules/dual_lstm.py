@@ -100,11 +100,19 @@ class DualLSTMQNet(nn.Module):
         )
         self.head = q_head(observation_hidden + history_hidden, num_actions, mlp_cells, activation_class, owner)
 
+    @property
+    def representation_dim(self) -> int:
+        """Width of :meth:`representation`: the two LSTMs' hidden sizes together."""
+        return self.observation_lstm.hidden_size + self.history_lstm.hidden_size
+
     def forward(self, observation_window: torch.Tensor, history: torch.Tensor) -> torch.Tensor:
+        return self.head(self.representation(observation_window, history))
+
+    def representation(self, observation_window: torch.Tensor, history: torch.Tensor) -> torch.Tensor:
+        """``[*B, representation_dim]``: the two LSTMs' last hidden states, what the Q head reads."""
         batch_shape, h_obs = self._observation_features(observation_window)
         h_hist = self._history_features(history, batch_shape, self.history_encoder, self.history_lstm)
-        q = self.head(torch.cat([h_obs, h_hist], dim=-1))
-        return q.reshape(*batch_shape, self.num_actions)
+        return torch.cat([h_obs, h_hist], dim=-1).reshape(*batch_shape, self.representation_dim)
 
     def _observation_features(self, observation_window: torch.Tensor) -> tuple[torch.Size, torch.Tensor]:
         """``(batch shape, last hidden state [prod(B), observation_hidden])`` of the observation LSTM."""

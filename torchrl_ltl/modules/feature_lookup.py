@@ -44,5 +44,16 @@ class FeatureLookup(nn.Module):
         self.net = net
 
     def forward(self, ids: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
-        window = self.features.index_select(0, ids.reshape(-1)).view(*ids.shape, self.features.shape[1])
-        return self.net(window, *rest)
+        return self.net(self._window(ids), *rest)
+
+    @property
+    def representation_dim(self) -> int:
+        """The wrapped network's ``representation_dim`` (an ``AttributeError`` where it has none)."""
+        return self.net.representation_dim
+
+    def representation(self, ids: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
+        """The wrapped network's ``representation`` of the looked-up window (what its Q head reads)."""
+        return self.net.representation(self._window(ids), *rest)
+
+    def _window(self, ids: torch.Tensor) -> torch.Tensor:
+        return self.features.index_select(0, ids.reshape(-1)).view(*ids.shape, self.features.shape[1])

@@ -74,13 +74,23 @@ class MessageDualLSTMQNet(DualLSTMQNet):
         in_features = self.observation_lstm.hidden_size + self.history_lstm.hidden_size + hidden
         self.head = q_head(in_features, num_actions, head.num_cells, head.activation_class, owner)
 
+    @property
+    def representation_dim(self) -> int:
+        """Width of :meth:`representation`: the three LSTMs' hidden sizes together."""
+        return super().representation_dim + self.partner_lstm.hidden_size
+
     def forward(
         self, observation_window: torch.Tensor, history: torch.Tensor, partner_history: torch.Tensor
     ) -> torch.Tensor:
+        return self.head(self.representation(observation_window, history, partner_history))
+
+    def representation(
+        self, observation_window: torch.Tensor, history: torch.Tensor, partner_history: torch.Tensor
+    ) -> torch.Tensor:
+        """``[*B, representation_dim]``: the three LSTMs' last hidden states, what the Q head reads."""
         batch_shape, h_obs = self._observation_features(observation_window)
         h_own = self._history_features(history, batch_shape, self.history_encoder, self.history_lstm)
         h_partner = self._history_features(
             partner_history, batch_shape, self.partner_encoder, self.partner_lstm, "partner history"
         )
-        q = self.head(torch.cat([h_obs, h_own, h_partner], dim=-1))
-        return q.reshape(*batch_shape, self.num_actions)
+        return torch.cat([h_obs, h_own, h_partner], dim=-1).reshape(*batch_shape, self.representation_dim)

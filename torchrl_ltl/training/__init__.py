@@ -51,6 +51,7 @@ from .run import RunStart, exit_code, report, start_run
 from .seeding import seed_everything
 from .shaping import AutomatonShaping, automaton_potential, make_automaton_shaping
 from .sink_penalty import SinkPenalty
+from .state_prediction import StatePrediction
 from .threads import torch_threads
 from .validation import config_dict, flatten, load_config
 from .worlds import (
@@ -68,6 +69,7 @@ register_configs()
 __all__ = [
     "AutomatonShaping",
     "SinkPenalty",
+    "StatePrediction",
     "NStepTermination",
     "automaton_potential",
     "make_automaton_shaping",

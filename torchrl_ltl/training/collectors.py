@@ -14,6 +14,7 @@ import signal
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from datetime import timedelta
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -36,6 +37,9 @@ __all__ = ["COLLECTOR_KINDS", "CollectorState", "EnvFactory", "as_env_time", "ma
 #: :class:`~torchrl.collectors.MultiAsyncCollector`, worker processes), ``"ray"``
 #: (:class:`~torchrl.collectors.distributed.RayCollector`, Ray actors, synchronous batches).
 COLLECTOR_KINDS = ("sync", "multi_sync", "multi_async", "ray")
+
+#: How long the trainer waits for each Ray actor to join the weight-sync process group.
+RAY_JOIN_TIMEOUT = timedelta(minutes=10)
 
 _SEED_MAX = 2**32  # NumPy's global generator takes 32-bit seeds
 
@@ -169,8 +173,14 @@ def make_collector(
 def _ray_collector(
     factories: Sequence[EnvFactory], policy: TensorDictModuleBase, cfg: CollectorConfig, *, device: torch.device
 ) -> BaseCollector:
+    import torchrl.weight_update._ray as ray_weight_sync
     from torchrl.collectors.distributed import RayCollector
 
+    # TorchRL's weight sync waits 60 s for each Ray actor to join its process group; an actor that imports torch and
+    # builds its envs on a busy machine can take longer (a DistStoreError after 60 s at a load of 5 on 2 cores),
+    # so this process waits up to RAY_JOIN_TIMEOUT.
+    if getattr(ray_weight_sync, "_DIST_TIMEOUT", None) is not None:
+        ray_weight_sync._DIST_TIMEOUT = max(ray_weight_sync._DIST_TIMEOUT, RAY_JOIN_TIMEOUT)
     # No address: Ray starts on this machine with a CPU per worker (and stops with the collector).
     init = {"address": cfg.ray_address} if cfg.ray_address else {"num_cpus": cfg.workers, "include_dashboard": False}
     init["log_to_driver"] = False  # each actor prints its collector; errors still reach the driver from ray.get

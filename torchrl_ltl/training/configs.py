@@ -405,6 +405,10 @@ class LossConfig:
     # TDLambdaEstimator), the sequences' counterpart of n-step returns: a reward reaches the steps before it in one
     # update, weighted λ per step (about 1 / (1 - λ) steps: 0.8 is like 5-step returns); null: one-step targets
     lmbda: Optional[float] = knob(None, low=0, high=1, open_low=True)
+    # network.kind=dual_lstm only: weight of an auxiliary cross-entropy of the true world state predicted from the
+    # features the Q head reads (StatePrediction; privileged, from the replay samples only: the policy still acts on
+    # what it observes), so that rare percepts that tell aliased cells apart stay in them; 0: none (the paper)
+    state_prediction: float = knob(0.0, low=0)
 
     def discount(self, task_gamma: float) -> float:
         """The learner's discount: ``gamma``, or the task's ``task_gamma`` where it is null.
@@ -599,6 +603,11 @@ class DQNConfig(ExperimentConfig):
                 "window only (env.history=null)."
             )
         self._check_sequences()
+        if self.loss.state_prediction and self.network.kind != "dual_lstm":
+            raise ConfigError(
+                f"loss.state_prediction={self.loss.state_prediction} with network.kind={self.network.kind}: the state "
+                "is predicted from the dual LSTM's features; use network.kind=dual_lstm or loss.state_prediction=0."
+            )
 
     def sequence_length(self) -> int | None:
         """Steps per replayed sequence of a recurrent network (``buffer.sequence_length`` or one batch's), else None."""
@@ -707,6 +716,11 @@ class WarehouseConfig(ExperimentConfig):
                     f"loss.{key}={getattr(self.loss, key)}: the warehouse recipe does not change its agents' "
                     f"rewards; set loss.{key}=0."
                 )
+        if self.loss.state_prediction:
+            raise ConfigError(
+                f"loss.state_prediction={self.loss.state_prediction}: the warehouse agents' networks have no state "
+                "head; set loss.state_prediction=0."
+            )
         for key, idle in (("burn_in", 0), ("lmbda", None)):
             if getattr(self.loss, key) != idle:
                 raise ConfigError(

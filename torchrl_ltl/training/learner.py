@@ -12,6 +12,7 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from ..errors import ConfigError
 from .configs import LossConfig, OptimConfig
+from .state_prediction import StatePrediction
 
 __all__ = ["DQNLearner"]
 
@@ -25,6 +26,7 @@ class DQNLearner:
         optim: the ``optim.*`` config.
         select: the part of a replay sample this learner reads (one agent's slice in the warehouse);
             the whole sample by default.
+        num_states: the world's number of states, for ``loss.state_prediction`` (its state head's classes).
 
     An actor with a memory carried across steps (:class:`~torchrl_ltl.modules.RecurrentQNet`) learns from
     ``[batch, time]`` sequences, run in TorchRL's recurrent mode; the loss leaves out the first
@@ -52,8 +54,18 @@ class DQNLearner:
         optim: OptimConfig,
         *,
         select: Callable[[TensorDictBase], TensorDictBase] | None = None,
+        num_states: int | None = None,
     ) -> None:
         self.recurrent = any(isinstance(module, LSTMModule) for module in actor.modules())
+        self.state_weight, self.state_prediction = loss.state_prediction, None
+        if self.state_weight:
+            if self.recurrent or num_states is None:
+                raise ConfigError(
+                    f"loss.state_prediction={self.state_weight} "
+                    + ("with a recurrent actor: use network.kind=dual_lstm." if self.recurrent else
+                       "needs the world's number of states: pass DQNLearner(..., num_states=model.num_states).")
+                )  # fmt: skip
+            self.state_prediction = StatePrediction(actor, num_states)
         self.burn_in, self.action_gap = loss.burn_in, loss.action_gap
         if self.action_gap and self.recurrent:
             raise ConfigError(
@@ -75,7 +87,7 @@ class DQNLearner:
             self.target_updater = HardUpdate(self.loss, value_network_update_interval=loss.hard_update_interval)
         else:
             self.target_updater = SoftUpdate(self.loss, tau=loss.tau)
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=optim.lr)
+        self.optimizer = torch.optim.Adam(self._parameters(), lr=optim.lr)
         self.optim, self.max_grad_norm = optim, optim.max_grad_norm
         self.select = select
         self.updates = 0
@@ -86,11 +98,15 @@ class DQNLearner:
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if self.max_grad_norm is not None:
-            torch.nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
+            torch.nn.utils.clip_grad_norm_(self._parameters(), self.max_grad_norm)
         self.optimizer.step()
         self.target_updater.step()
         self.updates += 1
         return loss.detach()
+
+    def _parameters(self) -> list[torch.nn.Parameter]:
+        head = [] if self.state_prediction is None else list(self.state_prediction.parameters())
+        return [*self.loss.parameters(), *head]
 
     def follow_schedule(self, frames: int, total_frames: int) -> float:
         """Set the learning rate of ``optim.lr_end``'s schedule after ``frames`` of ``total_frames``; returns it."""
@@ -108,7 +124,10 @@ class DQNLearner:
         if self.action_gap:
             sample = self._advantage_learning(sample)
         if not self.recurrent:
-            return self.loss(sample)["loss"]
+            loss = self.loss(sample)["loss"]
+            if self.state_prediction is not None:
+                loss = loss + self.state_weight * self.state_prediction(sample)
+            return loss
         with set_recurrent_mode(True):
             return self.loss(sample)["loss"][..., self.burn_in :].mean()
 
@@ -133,8 +152,10 @@ class DQNLearner:
         return sample.clone(False).set(("next", keys.reward), reward - self.action_gap * gap.reshape(reward.shape))
 
     def state_dict(self) -> dict[str, Any]:
-        """Online and target networks, optimiser, target-update counter and update count."""
+        """Online and target networks, optimiser, target-update counter, update count (and the state head)."""
+        head = {} if self.state_prediction is None else {"state_head": self.state_prediction.state_dict()}
         return {
+            **head,
             "loss": self.loss.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "target_counter": getattr(self.target_updater, "counter", 0),
@@ -144,6 +165,8 @@ class DQNLearner:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict`; the configured learning rate applies from here on (it may have changed)."""
         self.loss.load_state_dict(state["loss"])
+        if self.state_prediction is not None and "state_head" in state:  # absent: turned on at a resume
+            self.state_prediction.load_state_dict(state["state_head"])
         self.optimizer.load_state_dict(state["optimizer"])
         self._set_learning_rate(self.optim.lr)
         if isinstance(self.target_updater, HardUpdate):
