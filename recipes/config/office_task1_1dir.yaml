@@ -4,7 +4,7 @@
 # automaton (Spot: one state, two acceptance sets, frontier reward). Start: office b. Oracle (fully
 # observable, so the same as four_direction): 379.4 per 300-step episode, trap rate 0.11.
 defaults:
-  - dqn
+  - office                 # evaluations of 256 episodes (office.yaml)
   - _self_
   - preset: null           # preset=paper: the authors' learning settings (one env, batch 32, exponential ε)
 

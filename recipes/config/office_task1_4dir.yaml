@@ -7,7 +7,7 @@
 # which says what is due. Oracle (fully observable): 379.4 per 300-step episode, trap rate 0.11 (motion noise
 # near S makes some violations unavoidable). The paper reports paths, no number for the office.
 defaults:
-  - dqn
+  - office                 # evaluations of 256 episodes (office.yaml)
   - _self_
   - preset: null           # preset=paper: the authors' learning settings (one env, batch 32, exponential ε)
 

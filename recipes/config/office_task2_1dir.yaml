@@ -4,7 +4,7 @@
 # accepting: 10 per step of the final loop avoiding S). Oracle (fully observable, the same as
 # four_direction): 2,689.3 per 300-step episode, trap rate 0.04.
 defaults:
-  - dqn
+  - office                 # evaluations of 256 episodes (office.yaml)
   - _self_
   - preset: null           # preset=paper: the authors' learning settings (one env, batch 32, exponential ε)
 

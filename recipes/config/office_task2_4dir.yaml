@@ -5,7 +5,7 @@
 # of the final loop (after Sply) that avoids S. Oracle (fully observable): 2,689.3 per 300-step episode, trap
 # rate 0.04. The paper states no reward and no number for Task 2.
 defaults:
-  - dqn
+  - office                 # evaluations of 256 episodes (office.yaml)
   - _self_
   - preset: null           # preset=paper: the authors' learning settings (one env, batch 32, exponential ε)
 

@@ -15,11 +15,11 @@ import torchrl_ltl.training  # noqa: F401  (registers the schemas in Hydra's Con
 
 RECIPES = Path(__file__).resolve().parents[2] / "recipes"
 CONFIG_DIR = RECIPES / "config"
-# The grid-world DQN experiments: every config but the bases (dqn.yaml, grid.yaml), the office experiments (their
-# own smoke tests in test_office_configs.py) and the configs of the other recipes (bullet_office.py's,
-# marl_warehouse.py's).
+# The grid-world DQN experiments: every config but the bases (dqn.yaml, grid.yaml, office.yaml), the office
+# experiments (their own smoke tests in test_office_configs.py) and the configs of the other recipes
+# (bullet_office.py's, marl_warehouse.py's).
 OFFICE_EXPERIMENTS = sorted(p.stem for p in CONFIG_DIR.glob("office_*.yaml"))
-NOT_EXPERIMENTS = ("dqn", "grid", "bullet_office", "marl_warehouse")
+NOT_EXPERIMENTS = ("dqn", "grid", "office", "bullet_office", "marl_warehouse")
 EXPERIMENTS = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml") if p.stem not in (*NOT_EXPERIMENTS, *OFFICE_EXPERIMENTS))
 
 # A few hundred frames, a handful of updates, a short evaluation: every stage of the recipe runs once.
