@@ -32,3 +32,10 @@ loss:
   n_steps: 5               # the reward of the final loop reaches Print's doorway in fewer updates
   target_update: soft
   tau: 0.005
+# A wider window network (LSTM(64) over the observations, Dense 128 -> Dense 64; 38,180 parameters against the
+# paper's 4,772): seeds 1 and 2 reached 0.94 of the oracle by 450,000-600,000 frames and scored 0.959 and 0.932
+# of the yardstick on their held-out episodes at 1.5 M, where the paper's network had 0.50 and 0.43 (RESULTS.md).
+network:
+  dual_lstm:
+    observation_hidden: 64
+    mlp_cells: [128, 64]
