@@ -31,3 +31,10 @@ loss:
   n_steps: 5
   target_update: soft
   tau: 0.005
+# The wider window network of office_task2_4dir (LSTM(64) over the observations, Dense 128 -> Dense 64): seed 0
+# scored 0.868 of the yardstick on its held-out episodes at 1.5 M frames, where the paper's network had 0.192
+# and the recurrent network with TD(λ) targets 0.367 (RESULTS.md; one seed).
+network:
+  dual_lstm:
+    observation_hidden: 64
+    mlp_cells: [128, 64]
