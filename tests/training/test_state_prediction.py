@@ -68,6 +68,10 @@ def test_refuses_a_network_without_a_representation_a_missing_state_and_states_o
         learner.state_prediction(batch.set("state", batch["state"] + model.num_states))
     with pytest.raises(ConfigError, match=r"num_states=model\.num_states"):
         DQNLearner(learner.loss.value_network, LossConfig(gamma=0.99, state_prediction=1.0), OptimConfig())
+    recurrent = make_q_actor("recurrent", make_product_env(model, TASK, num_envs=2, seed=0, memory=(1, 8)),
+                             memory_hidden=8)  # fmt: skip
+    with pytest.raises(ConfigError, match="exposes no representation"):
+        DQNLearner(recurrent, LossConfig(gamma=0.99, state_prediction=1.0), OptimConfig(), num_states=model.num_states)
 
 
 def test_the_config_refuses_state_prediction_for_other_networks():

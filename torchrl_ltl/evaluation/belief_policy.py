@@ -62,8 +62,8 @@ class BeliefPolicy(TensorDictModuleBase):
         self.init_key = init_key
 
     def _z(self, tensordict: TensorDictBase) -> torch.Tensor:
-        q, visited = (tensordict.get(key).reshape(-1) for key in (self.in_keys[1], self.in_keys[-1]))
-        return extended_state(q, visited, self.num_visited)
+        visited = tensordict.get(self.in_keys[2]).reshape(-1) if self.num_visited > 1 else None
+        return extended_state(tensordict.get(self.in_keys[1]).reshape(-1), visited, self.num_visited)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         observation = tensordict.get(self.in_keys[0]).reshape(-1)

@@ -550,7 +550,8 @@ class JointOraclePolicy(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         cells = tensordict.get(self.in_keys[0])
         box = tensordict.get(self.in_keys[1])
-        z = extended_state(tensordict.get(self.in_keys[2]), tensordict.get(self.in_keys[-1]), self.num_visited)
+        visited = tensordict.get(self.in_keys[3]) if self.num_visited > 1 else None
+        z = extended_state(tensordict.get(self.in_keys[2]), visited, self.num_visited)
         pair = self.pair_id[cells[..., 0], cells[..., 1]]
         column = self.column_id[box[..., 0], box[..., 1], z[..., 0], z[..., 1]]
         if (pair < 0).any() or (column < 0).any():

@@ -371,6 +371,7 @@ class OraclePolicy(TensorDictModuleBase):
         self.register_buffer("table", actions.clone())
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        z = extended_state(tensordict.get(self.in_keys[1]), tensordict.get(self.in_keys[-1]), self.num_visited)
+        visited = tensordict.get(self.in_keys[2]) if self.num_visited > 1 else None
+        z = extended_state(tensordict.get(self.in_keys[1]), visited, self.num_visited)
         tensordict.set(self.out_keys[0], self.table[tensordict.get(self.in_keys[0]), z])
         return tensordict

@@ -226,8 +226,8 @@ class TeamBeliefPolicy(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         shape = tensordict.batch_size
         observation = tensordict.get(self.in_keys[0]).reshape(-1, 2)
-        q, visited = (tensordict.get(key).reshape(-1, 2) for key in (self.in_keys[1], self.in_keys[-1]))
-        z = extended_state(q, visited, self.num_visited)
+        visited = tensordict.get(self.in_keys[2]).reshape(-1, 2) if self.num_visited > 1 else None
+        z = extended_state(tensordict.get(self.in_keys[1]).reshape(-1, 2), visited, self.num_visited)
         num = observation.shape[0]
         state = tensordict.get(self.out_keys[1], None)
         restart = torch.full((num,), state is None, dtype=torch.bool)

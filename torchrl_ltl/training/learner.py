@@ -59,12 +59,12 @@ class DQNLearner:
         self.recurrent = any(isinstance(module, LSTMModule) for module in actor.modules())
         self.state_weight, self.state_prediction = loss.state_prediction, None
         if self.state_weight:
-            if self.recurrent or num_states is None:
+            if num_states is None:
                 raise ConfigError(
-                    f"loss.state_prediction={self.state_weight} "
-                    + ("with a recurrent actor: use network.kind=dual_lstm." if self.recurrent else
-                       "needs the world's number of states: pass DQNLearner(..., num_states=model.num_states).")
-                )  # fmt: skip
+                    f"loss.state_prediction={self.state_weight} needs the world's number of states: pass "
+                    "DQNLearner(..., num_states=model.num_states)."
+                )
+            # StatePrediction refuses the networks without a representation (the recurrent one, the baselines).
             self.state_prediction = StatePrediction(actor, num_states)
         self.burn_in, self.action_gap = loss.burn_in, loss.action_gap
         if self.action_gap and self.recurrent:
