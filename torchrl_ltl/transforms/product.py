@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 from torchrl.data import Binary, Categorical, Composite, TensorSpec
 from torchrl.envs import EnvBase, Transform
 
-from ..automata import LDGBA, MAX_PROPOSITIONS, LabelProjection, ProductTables, product_tables
+from ..automata import LDGBA, MAX_PROPOSITIONS, LabelProjection, ProductTables, extended_state, product_tables
 from ..defaults import DEFAULT_REWARD, DEFAULT_REWARD_MODE
 from ..errors import ConfigError, NoParentEnvError, TooManyPropositionsError
 from ._aps import read_aps
@@ -386,7 +386,7 @@ class LDGBAProduct(Transform):
         z0 = _rows(t.initial, self._labels(labels))
         if t.num_visited > 1:
             q = keep_unreset(tensordict, self.q_key, torch.div(z0, t.num_visited, rounding_mode="floor"))
-            z0 = q * t.num_visited + keep_unreset(tensordict, self.visited_key, torch.zeros_like(z0))
+            z0 = extended_state(q, keep_unreset(tensordict, self.visited_key, torch.zeros_like(z0)), t.num_visited)
         else:
             z0 = keep_unreset(tensordict, self.q_key, z0)
         self._write(tensordict_reset, z0)
@@ -415,9 +415,9 @@ class LDGBAProduct(Transform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         t = self._t
-        z = require(tensordict, self.q_key, "LDGBAProduct", ROOT_HINT)
-        if t.num_visited > 1:
-            z = z * t.num_visited + require(tensordict, self.visited_key, "LDGBAProduct", ROOT_HINT)
+        q = require(tensordict, self.q_key, "LDGBAProduct", ROOT_HINT)
+        visited = require(tensordict, self.visited_key, "LDGBAProduct", ROOT_HINT) if t.num_visited > 1 else None
+        z = extended_state(q, visited, t.num_visited)
         if t.num_eps and self.epsilon == "random":
             z = self._random_jump(z)
         row = torch.add(self._labels(next_tensordict.get(self.label_key)), z, alpha=t.num_labels)  # z * L + label
