@@ -112,7 +112,7 @@ def train(cfg: DictConfig) -> dict:
     # (loss, delayed target network, target updates, Adam) and the collector.
     obs_keys = [*actor.in_keys, "action_mask"]
     keys = [*obs_keys, "action", *[("next", k) for k in [*obs_keys, "reward", "done", "terminated", "truncated"]]]
-    keys += ["state"] if config.loss.state_prediction else []  # privileged: the state head's targets only
+    keys += config.privileged_keys()  # the true state, for the learner only (state head, belief_qmdp's Q*)
     # loss.shaping / loss.sink_penalty: the learner's targets also pay for progress through the automaton and for
     # entering the rejecting sink (the env's reward stays the task's).
     shaping = None

@@ -342,6 +342,12 @@ CASES: list[tuple[str, Callable[[], object], type[TorchRLLTLError], str]] = [
         r"loss\.lmbda",
     ),
     (
+        "config network.kind=belief_qmdp loss.state_prediction=1",
+        lambda: load_config({"network": {"kind": "belief_qmdp"}, "loss": {"state_prediction": 1.0}}, DQNConfig),
+        ConfigError,
+        r"loss\.state_prediction=1\.0 with network\.kind=belief_qmdp: the state is predicted from the dual LSTM",
+    ),
+    (
         "config loss.shaping=-1",
         lambda: load_config({"loss": {"shaping": -1.0}}, DQNConfig),
         ConfigError,

@@ -166,6 +166,16 @@ def test_sink_penalty_changes_the_targets_not_the_reported_returns(recipe, make_
     assert len(returns) >= 8 and bool((returns >= 0).all()) and torch.equal(returns % 10, torch.zeros_like(returns))
 
 
+def test_belief_qmdp_learns_from_the_privileged_state_and_acts_without_it(recipe, make_cfg, tmp_path):
+    """network.kind=belief_qmdp: the buffer keeps the state and the next one (the targets of its Q*); the saved
+    actor holds the belief and Q*, and acts on the window, the q history and q."""
+    metrics = recipe.train(make_cfg("office_task1_1dir", "network.kind=belief_qmdp"))
+    assert metrics["config"]["network"]["kind"] == "belief_qmdp" and metrics["updates"] == 2 * 2
+    assert metrics["final"]["episodes"] == 4 and 0.0 <= metrics["final"]["ratio_to_oracle"]
+    saved = torch.load(tmp_path / "run" / "model.pt", weights_only=False)["actor"]
+    assert any("state_q.embedding" in key for key in saved) and any("belief.observation_lstm" in key for key in saved)
+
+
 def test_state_prediction_trains_on_the_window_of_observation_ids(recipe, make_cfg):
     """loss.state_prediction: the replay buffer keeps the privileged state for the head, which reads the looked-up
     window's representation; the policy and every reported figure stay as they were."""

@@ -8,6 +8,8 @@ An env whose window holds observation ids (``"observation_index_window"`` long `
 :class:`FeatureLookup` (``make_q_actor(..., observation_features=model.features)``).
 :class:`RecurrentQNet` also carries a memory across steps in ``"recurrent_state_h"`` / ``"recurrent_state_c"``
 (:data:`MEMORY_KEYS`), restarted where ``"is_init"`` is True.
+:class:`BeliefQMDPNet` (``"belief_qmdp"``) also reads ``"q"`` (and ``"visited"``); its fully observable Q-network
+learns from the world's ``"state"`` of replayed transitions (:func:`make_state_q_actor`).
 Multi-agent envs keep these per agent under ``"agents"`` (plus ``"partner_q_history"``, the message); one
 actor per agent runs on its agent's slice (:func:`make_agent_q_actors`, :class:`AgentwisePolicy`,
 :func:`agent_transitions`).
@@ -16,7 +18,17 @@ actor per agent runs on its agent's slice (:func:`make_agent_q_actors`, :class:`
 from __future__ import annotations
 
 from .baselines import CNNQNet, LSTMQNet, MLPQNet
-from .builders import HISTORY_KEYS, HISTORY_READERS, Q_NET_KINDS, make_egreedy_module, make_q_actor, make_q_net
+from .belief_qmdp import BeliefQMDPNet, StateQNet, make_belief_qmdp_net
+from .builders import (
+    HISTORY_KEYS,
+    HISTORY_READERS,
+    PRIVILEGED_KEYS,
+    Q_NET_KINDS,
+    make_egreedy_module,
+    make_q_actor,
+    make_q_net,
+    make_state_q_actor,
+)
 from .dual_lstm import DualLSTMQNet
 from .feature_lookup import FeatureLookup
 from .history_encoder import HISTORY_ENCODINGS, HistoryEncoder
@@ -37,10 +49,15 @@ __all__ = [
     "HISTORY_READERS",
     "MEMORY_KEYS",
     "RecurrentQNet",
+    "BeliefQMDPNet",
+    "StateQNet",
+    "make_belief_qmdp_net",
+    "PRIVILEGED_KEYS",
     "memory_primer",
     "Q_NET_KINDS",
     "make_q_net",
     "make_q_actor",
+    "make_state_q_actor",
     "make_egreedy_module",
     "make_agent_q_actors",
     "AgentwisePolicy",

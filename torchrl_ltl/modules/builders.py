@@ -14,11 +14,21 @@ from torchrl.modules import EGreedyModule, QValueActor, QValueModule
 from ..errors import ConfigError
 from ._checks import positive_int
 from .baselines import CNNQNet, LSTMQNet, MLPQNet
+from .belief_qmdp import BeliefQMDPNet, make_belief_qmdp_net
 from .dual_lstm import DualLSTMQNet
 from .feature_lookup import FeatureLookup
 from .recurrent_q_net import MEMORY_KEYS, RecurrentQNet
 
-__all__ = ["Q_NET_KINDS", "HISTORY_KEYS", "HISTORY_READERS", "make_q_net", "make_q_actor", "make_egreedy_module"]
+__all__ = [
+    "Q_NET_KINDS",
+    "HISTORY_KEYS",
+    "HISTORY_READERS",
+    "PRIVILEGED_KEYS",
+    "make_q_net",
+    "make_q_actor",
+    "make_state_q_actor",
+    "make_egreedy_module",
+]
 
 Q_NET_KINDS: dict[str, type[nn.Module]] = {
     "dual_lstm": DualLSTMQNet,
@@ -26,15 +36,21 @@ Q_NET_KINDS: dict[str, type[nn.Module]] = {
     "cnn": CNNQNet,
     "mlp": MLPQNet,
     "recurrent": RecurrentQNet,
+    "belief_qmdp": BeliefQMDPNet,
 }
 """Network kinds understood by :func:`make_q_actor` (all but ``"recurrent"``, a tensordict module with a memory
-carried across steps, also by :func:`make_q_net`)."""
+carried across steps, and ``"belief_qmdp"``, which reads the env's state and automaton specs, also by
+:func:`make_q_net`)."""
 
-HISTORY_READERS = ("dual_lstm", "recurrent")
+HISTORY_READERS = ("dual_lstm", "recurrent", "belief_qmdp")
 """The kinds that read a history beside the observation window."""
 
 HISTORY_KEYS: dict[str, str] = {"q": "q_history", "label": "label_history"}
 """Default tensordict key of each history kind."""
+
+PRIVILEGED_KEYS: dict[str, str] = {"state": "state", "q": "q", "visited": "visited"}
+"""Keys of the product state that ``"belief_qmdp"``'s fully observable Q-network reads: the world state (privileged:
+replayed transitions only), the automaton state and its visited-sets bitmask (frontier mode)."""
 
 
 def _check_kind(kind: object) -> str:
@@ -76,6 +92,11 @@ def make_q_net(
         raise ConfigError(
             "make_q_net('recurrent'): the recurrent network reads and writes its memory state in the tensordict; "
             "build it with make_q_actor('recurrent', env)."
+        )
+    if kind == "belief_qmdp":
+        raise ConfigError(
+            "make_q_net('belief_qmdp'): its sizes come from the env's state and automaton specs; build it with "
+            "make_q_actor('belief_qmdp', env)."
         )
     if kind == "dual_lstm":
         _require_history_vocab("make_q_net", kind, history_vocab)
@@ -335,6 +356,22 @@ def make_q_actor(
         )
         return QValueActor(module, spec=action_spec, action_mask_key=action_mask_key, action_value_key=action_value_key)
 
+    if kind == "belief_qmdp":
+        _require_history_vocab("make_q_actor", kind, history_vocab)
+        return _belief_qmdp_actor(
+            env,
+            in_keys,
+            feature_dim=feature_dim,
+            num_actions=num_actions,
+            history_vocab=history_vocab,
+            window_length=window_length,
+            history_length=history_length,
+            observation_features=observation_features,
+            action_spec=action_spec,
+            action_mask_key=action_mask_key,
+            action_value_key=action_value_key,
+            **net_kwargs,
+        )
     net = make_q_net(
         kind,
         feature_dim=feature_dim,
@@ -352,6 +389,70 @@ def make_q_actor(
         spec=action_spec,
         action_mask_key=action_mask_key,
         action_value_key=action_value_key,
+    )
+
+
+def _belief_qmdp_actor(
+    env: EnvBase | None,
+    in_keys: list[NestedKey],
+    *,
+    action_spec: TensorSpec,
+    action_mask_key: NestedKey | None,
+    action_value_key: NestedKey,
+    num_states: int | None = None,
+    num_q: int | None = None,
+    num_visited: int | None = None,
+    **net_kwargs,
+) -> QValueActor:
+    """``make_q_actor("belief_qmdp", ...)``: the state and automaton sizes from the env's specs."""
+    if env is not None:
+        spec = env.full_observation_spec_unbatched
+        num_states = _merge("num_states", num_states, _vocab_from_spec(_spec_entry(spec, "state", "world state")))
+        num_q = _merge("num_q", num_q, _vocab_from_spec(_spec_entry(spec, PRIVILEGED_KEYS["q"], "automaton state")))
+        visited = PRIVILEGED_KEYS["visited"]
+        from_env = _vocab_from_spec(spec[visited]) if visited in spec.keys() else 1  # no visited mask: 1
+        num_visited = _merge("num_visited", num_visited, from_env)
+    for name, value in (("num_states", num_states), ("num_q", num_q)):
+        if value is None:
+            raise ConfigError(f"make_q_actor('belief_qmdp'): pass {name} (or an env whose specs give it).")
+    num_visited = 1 if num_visited is None else num_visited
+    net = make_belief_qmdp_net(num_states=num_states, num_q=num_q, num_visited=num_visited, **net_kwargs)
+    automaton_keys = [PRIVILEGED_KEYS["q"]] + ([PRIVILEGED_KEYS["visited"]] if num_visited > 1 else [])
+    return QValueActor(
+        net,
+        in_keys=[*in_keys, *automaton_keys],
+        spec=action_spec,
+        action_mask_key=action_mask_key,
+        action_value_key=action_value_key,
+    )
+
+
+def make_state_q_actor(actor: QValueActor) -> QValueActor:
+    """The Q-value actor of a ``"belief_qmdp"`` actor's fully observable Q-network, on the privileged state.
+
+    It shares the network (its parameters are the belief actor's ``state_q``), reads ``"state"`` and the
+    automaton keys and masks as ``actor`` does: the network that DQN learns from replayed transitions.
+
+    Examples:
+        >>> from torchrl_ltl.envs import make_product_env, paper_gridworld
+        >>> env = make_product_env(paper_gridworld("task"), "GF(a & F b) & G !c", num_envs=2, seed=0)
+        >>> state_actor = make_state_q_actor(make_q_actor("belief_qmdp", env))
+        >>> state_actor.in_keys[0], state_actor(env.reset())["action_value"].shape
+        ('state', torch.Size([2, 4]))
+    """
+    net = getattr(actor.module[0], "module", None) if isinstance(actor, QValueActor) else None
+    if not isinstance(net, BeliefQMDPNet):
+        raise ConfigError(
+            f"make_state_q_actor needs a make_q_actor('belief_qmdp', ...) actor, got {type(net or actor).__name__}."
+        )
+    q_module = next(m for m in actor.modules() if isinstance(m, QValueModule))
+    automaton_keys = actor.module[0].in_keys[2:]
+    return QValueActor(
+        net.state_q,
+        in_keys=[PRIVILEGED_KEYS["state"], *automaton_keys],
+        spec=q_module.spec[q_module.out_keys[0]].clone(),
+        action_mask_key=q_module.action_mask_key,
+        action_value_key=q_module.out_keys[1],
     )
 
 

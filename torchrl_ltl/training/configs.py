@@ -49,7 +49,15 @@ from ..envs import (
 )
 from ..envs.warehouse import Warehouse
 from ..errors import ConfigError
-from ..modules import HISTORY_READERS, Q_NET_KINDS, DualLSTMQNet, MessageDualLSTMQNet, RecurrentQNet
+from ..modules import (
+    HISTORY_READERS,
+    Q_NET_KINDS,
+    DualLSTMQNet,
+    MessageDualLSTMQNet,
+    RecurrentQNet,
+    StateQNet,
+    make_belief_qmdp_net,
+)
 from ..modules.baselines import CNNQNet, LSTMQNet, MLPQNet
 from ..modules.history_encoder import HISTORY_ENCODINGS
 from ..transforms import EPSILON_MODES
@@ -242,6 +250,21 @@ class RecurrentConfig:
 
 
 @dataclass
+class BeliefQMDPConfig:
+    """QMDP on a learned belief (BeliefQMDPNet): a dual-LSTM belief over the world's states, trained on the privileged
+    state of replayed steps, averages a fully observable Q-network of (state, automaton state), trained by DQN on it."""
+
+    observation_hidden: int = knob(default_of(DualLSTMQNet, "observation_hidden"), low=1)
+    history_hidden: int = knob(default_of(DualLSTMQNet, "history_hidden"), low=1)
+    history_encoding: HistoryEncoding = HistoryEncoding(default_of(DualLSTMQNet, "history_encoding"))
+    # hidden widths of the belief's MLP on the two LSTMs' states; []: linear
+    belief_cells: list[int] = knob(factory=_list_default(make_belief_qmdp_net, "belief_cells"), low=1)
+    # the fully observable Q-network: an embedding of each (state, automaton state) pair, then this MLP
+    embedding_dim: int = knob(default_of(StateQNet, "embedding_dim"), low=1)
+    state_cells: list[int] = knob(factory=_list_default(StateQNet, "mlp_cells"), low=1)
+
+
+@dataclass
 class LSTMConfig:
     """Go-to-goal baseline: LSTM over the window -> MLP -> Q."""
 
@@ -270,10 +293,12 @@ class NetworkConfig:
     """The Q-network (``network.*``): its kind, and the sizes of each kind in the section of that name."""
 
     # dual_lstm (reads a history) | recurrent (dual_lstm's reading of each step, then a memory carried across
-    # steps; learns from sequences, buffer.sequence_length) | lstm | cnn | mlp (the window only)
+    # steps; learns from sequences, buffer.sequence_length) | belief_qmdp (QMDP on a belief learned from the
+    # privileged world state of replayed steps; acts on the window, history and q) | lstm | cnn | mlp (the window only)
     kind: QNetKind = QNetKind.dual_lstm
     dual_lstm: DualLSTMConfig = field(default_factory=DualLSTMConfig)
     recurrent: RecurrentConfig = field(default_factory=RecurrentConfig)
+    belief_qmdp: BeliefQMDPConfig = field(default_factory=BeliefQMDPConfig)
     lstm: LSTMConfig = field(default_factory=LSTMConfig)
     cnn: CNNConfig = field(default_factory=CNNConfig)
     mlp: MLPConfig = field(default_factory=MLPConfig)
@@ -608,6 +633,20 @@ class DQNConfig(ExperimentConfig):
                 f"loss.state_prediction={self.loss.state_prediction} with network.kind={self.network.kind}: the state "
                 "is predicted from the dual LSTM's features; use network.kind=dual_lstm or loss.state_prediction=0."
             )
+
+    def privileged_keys(self) -> list[str | tuple[str, str]]:
+        """The true world state's keys that the replay buffer must also hold, for the learner only.
+
+        ``loss.state_prediction`` reads each sample's state, ``network.kind=belief_qmdp`` also the next one's (its
+        fully observable Q-network's targets).
+
+        Examples:
+            >>> DQNConfig().privileged_keys(), DQNConfig(loss=LossConfig(state_prediction=1.0)).privileged_keys()
+            ([], ['state'])
+        """
+        if self.network.kind == "belief_qmdp":
+            return ["state", ("next", "state")]
+        return ["state"] if self.loss.state_prediction else []
 
     def sequence_length(self) -> int | None:
         """Steps per replayed sequence of a recurrent network (``buffer.sequence_length`` or one batch's), else None."""

@@ -11,6 +11,7 @@ from torchrl.modules import LSTMModule, QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from ..errors import ConfigError
+from ..modules import PRIVILEGED_KEYS, BeliefQMDPNet, make_state_q_actor
 from .configs import LossConfig, OptimConfig
 from .state_prediction import StatePrediction
 
@@ -31,7 +32,11 @@ class DQNLearner:
     An actor with a memory carried across steps (:class:`~torchrl_ltl.modules.RecurrentQNet`) learns from
     ``[batch, time]`` sequences, run in TorchRL's recurrent mode; the loss leaves out the first
     ``loss.burn_in`` steps of each, which only warm up the memory from its stored state; with ``loss.lmbda``
-    its targets are TD(λ) returns along each sequence instead of one-step ones.
+    its targets are TD(λ) returns along each sequence instead of one-step ones. A
+    :class:`~torchrl_ltl.modules.BeliefQMDPNet` actor (``"belief_qmdp"``) learns in two parts from each sample:
+    its fully observable Q-network by DQN on the privileged ``"state"``
+    (:func:`~torchrl_ltl.modules.make_state_q_actor`; the target network, the updates and ``loss.*`` apply to it),
+    its belief by cross-entropy against that state.
 
     Examples:
         >>> from tensordict import TensorDict
@@ -57,6 +62,11 @@ class DQNLearner:
         num_states: int | None = None,
     ) -> None:
         self.recurrent = any(isinstance(module, LSTMModule) for module in actor.modules())
+        self.belief, self.belief_keys = None, []
+        net = getattr(actor.module[0], "module", None)
+        if isinstance(net, BeliefQMDPNet):
+            self.belief, self.belief_keys = net, list(actor.module[0].in_keys[:2])  # window, history
+            actor = make_state_q_actor(actor)  # DQN on Q*(s, z); the actor acts on its belief average
         self.state_weight, self.state_prediction = loss.state_prediction, None
         if self.state_weight:
             if num_states is None:
@@ -106,7 +116,8 @@ class DQNLearner:
 
     def _parameters(self) -> list[torch.nn.Parameter]:
         head = [] if self.state_prediction is None else list(self.state_prediction.parameters())
-        return [*self.loss.parameters(), *head]
+        belief = [] if self.belief is None else list(self.belief.belief.parameters())
+        return [*self.loss.parameters(), *head, *belief]
 
     def follow_schedule(self, frames: int, total_frames: int) -> float:
         """Set the learning rate of ``optim.lr_end``'s schedule after ``frames`` of ``total_frames``; returns it."""
@@ -124,12 +135,24 @@ class DQNLearner:
         if self.action_gap:
             sample = self._advantage_learning(sample)
         if not self.recurrent:
-            loss = self.loss(sample)["loss"]
+            belief = 0.0 if self.belief is None else self._belief_loss(sample)  # first: it checks for the state
+            loss = self.loss(sample)["loss"] + belief
             if self.state_prediction is not None:
                 loss = loss + self.state_weight * self.state_prediction(sample)
             return loss
         with set_recurrent_mode(True):
             return self.loss(sample)["loss"][..., self.burn_in :].mean()
+
+    def _belief_loss(self, sample: TensorDictBase) -> torch.Tensor:
+        """Cross-entropy of the sample's world states under the belief network (its best: the posterior)."""
+        state = sample.get(PRIVILEGED_KEYS["state"], None)
+        if state is None:
+            raise ConfigError(
+                "network.kind=belief_qmdp learns from the world's state: store 'state' and ('next', 'state') in the "
+                "replay buffer (DQNConfig.privileged_keys())."
+            )
+        logits = self.belief.belief(*(sample.get(key) for key in self.belief_keys))
+        return torch.nn.functional.cross_entropy(logits.reshape(-1, self.belief.num_states), state.reshape(-1))
 
     @torch.no_grad()
     def _advantage_learning(self, sample: TensorDictBase) -> TensorDictBase:
@@ -152,10 +175,12 @@ class DQNLearner:
         return sample.clone(False).set(("next", keys.reward), reward - self.action_gap * gap.reshape(reward.shape))
 
     def state_dict(self) -> dict[str, Any]:
-        """Online and target networks, optimiser, target-update counter, update count (and the state head)."""
+        """Online and target networks, optimiser, target-update counter, update count (the state head, the belief)."""
         head = {} if self.state_prediction is None else {"state_head": self.state_prediction.state_dict()}
+        belief = {} if self.belief is None else {"belief": self.belief.belief.state_dict()}
         return {
             **head,
+            **belief,
             "loss": self.loss.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "target_counter": getattr(self.target_updater, "counter", 0),
@@ -167,6 +192,8 @@ class DQNLearner:
         self.loss.load_state_dict(state["loss"])
         if self.state_prediction is not None and "state_head" in state:  # absent: turned on at a resume
             self.state_prediction.load_state_dict(state["state_head"])
+        if self.belief is not None:
+            self.belief.belief.load_state_dict(state["belief"])
         self.optimizer.load_state_dict(state["optimizer"])
         self._set_learning_rate(self.optim.lr)
         if isinstance(self.target_updater, HardUpdate):
