@@ -407,7 +407,8 @@ def _belief_qmdp_actor(
     """``make_q_actor("belief_qmdp", ...)``: the state and automaton sizes from the env's specs."""
     if env is not None:
         spec = env.full_observation_spec_unbatched
-        num_states = _merge("num_states", num_states, _vocab_from_spec(_spec_entry(spec, "state", "world state")))
+        states = _spec_entry(spec, PRIVILEGED_KEYS["state"], "world state")
+        num_states = _merge("num_states", num_states, _vocab_from_spec(states))
         num_q = _merge("num_q", num_q, _vocab_from_spec(_spec_entry(spec, PRIVILEGED_KEYS["q"], "automaton state")))
         visited = PRIVILEGED_KEYS["visited"]
         from_env = _vocab_from_spec(spec[visited]) if visited in spec.keys() else 1  # no visited mask: 1
