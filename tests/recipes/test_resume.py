@@ -79,6 +79,26 @@ def test_resume_restores_networks_and_keeps_the_best_policy(recipe, make_cfg, tm
     assert (run_dir / "best_policy" / "manifest.json").is_file()
 
 
+def test_resume_restores_the_belief_and_its_state_values(recipe, make_cfg, tmp_path):
+    """network.kind=belief_qmdp: the checkpoint holds the belief network beside DQN's Q*, and a resume brings both
+    back into the actor that is saved."""
+    run_dir, belief_qmdp = tmp_path / "run", ("office_task1_1dir", "network.kind=belief_qmdp")
+    recipe.train(make_cfg(*belief_qmdp))
+    recipe.train(make_cfg(*belief_qmdp, "resume=true", "eval.final_policy=last"))
+    actor = torch.load(run_dir / "model.pt", weights_only=False)["actor"]
+    learner = RunCheckpoint.read(_newest(run_dir), "learners")["learners"][0]
+    belief = {key.split("module.belief.", 1)[1]: value for key, value in actor.items() if "module.belief." in key}
+    assert belief.keys() == learner["belief"].keys() and len(belief) > 5
+    for key, value in belief.items():
+        assert torch.equal(value, learner["belief"][key]), key
+    state_q = {key.split("module.state_q.", 1)[1]: value for key, value in actor.items() if "module.state_q." in key}
+    online = {key.split("value_network_params.module.0.module.", 1)[1]: value for key, value in learner["loss"].items()
+              if key.startswith("value_network_params.module.0.module.")}  # fmt: skip
+    assert state_q.keys() == online.keys() and len(state_q) > 2
+    for key, value in state_q.items():
+        assert torch.equal(value, online[key]), key
+
+
 def test_resume_guards(recipe, make_cfg):
     with pytest.raises(ConfigError, match="resume=true but there is no checkpoint"):
         recipe.train(make_cfg("goal_lstm", "resume=true"))
