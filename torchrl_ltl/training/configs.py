@@ -51,6 +51,7 @@ from ..envs.warehouse import Warehouse
 from ..errors import ConfigError
 from ..modules import (
     HISTORY_READERS,
+    PRIVILEGED_KEYS,
     Q_NET_KINDS,
     DualLSTMQNet,
     MessageDualLSTMQNet,
@@ -644,9 +645,10 @@ class DQNConfig(ExperimentConfig):
             >>> DQNConfig().privileged_keys(), DQNConfig(loss=LossConfig(state_prediction=1.0)).privileged_keys()
             ([], ['state'])
         """
+        state = PRIVILEGED_KEYS["state"]
         if self.network.kind == "belief_qmdp":
-            return ["state", ("next", "state")]
-        return ["state"] if self.loss.state_prediction else []
+            return [state, ("next", state)]
+        return [state] if self.loss.state_prediction else []
 
     def sequence_length(self) -> int | None:
         """Steps per replayed sequence of a recurrent network (``buffer.sequence_length`` or one batch's), else None."""
